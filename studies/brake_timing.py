@@ -3,18 +3,20 @@
 Decision variables: the slave-locomotive lag and the tail-device lag (s), each in
 [0, 10] s.  Objective: the peak coupler force, as a Kreisselmeier-Steinhauser smooth
 maximum of |f| over every coupling and the whole run (reference and sharpness fixed
-from the baseline run, so the objective does not change between iterations).
+from the starting point, so the objective does not change between iterations).
 Constraint: the braking distance (the head's distance at the end of the run, the
 train stopped) at most ``(1 + margin)`` times the baseline's.  IPOPT runs through
-CasADi's nlpsol on a symbolic call of the IDAS integrator: CasADi differentiates it
-with IDAS's forward sensitivities, so the gradients are exact and the model is
-compiled once.
+CasADi's nlpsol on a Callback whose values and Jacobian come from IDAS forward
+sensitivities (two parameters: two sensitivity systems), so the gradients are exact
+and the model is compiled once.
 
-Verification, in the study itself: a brute-force grid over the same two lags
-(plain simulations, the true maximum) must find no feasible point better than the
-optimum by more than 1 % of the objective, and the optimum must satisfy the
-distance constraint in a plain re-simulation.  The baseline is the calibrated
-consist (Table 2: slave lag 3.5 s; docs/validation.md for the tail device).
+Globalisation and verification, in the study itself: a brute-force grid over the
+same two lags (plain simulations, the true maximum) runs first; IPOPT starts from its
+best feasible point (the peak-force landscape has several local minima, and the
+baseline's lags lie far from the best region); the grid must then find no feasible
+point better than the optimum by more than 1 % of the objective, and the optimum
+must satisfy the distance constraint in a plain re-simulation.  The baseline is the
+calibrated consist (Table 2: slave lag 3.5 s; docs/validation.md for the tail device).
 """
 
 import time
@@ -27,9 +29,9 @@ from ltdmodel.study import Study, save_figure
 LAGS = ("slave_lag", "tail_lag")
 BOUNDS = (0.0, 10.0)  # s, both lags: radio and device delays a driver can choose
 SHARPNESS = 300.0  # KS error bound: docs/optimisation.md
-#: the objective and its adjoint gradient; the adjoint shares the forward tolerances, and
-#: 1e-5 / 1e-7 keep the gradient's error below 1e-3 of its size (docs/optimisation.md)
+#: the objective and its forward-sensitivity gradient (docs/optimisation.md)
 GRADIENT_TOLERANCES = {"reltol": 1e-5, "abstol": 1e-7}
+MAX_ITER = 40
 
 
 def evaluate(train, model, values, t_end, tolerances):
@@ -45,14 +47,16 @@ def evaluate(train, model, values, t_end, tolerances):
 
 class Objective(ca.Callback):
     """(lags) -> (KS max |f|, braking distance) for IPOPT: values and exact Jacobian from
-    IDAS adjoint sensitivities (ltdmodel.sensitivities, one backward run per output),
+    IDAS sensitivities (ltdmodel.sensitivities; forward by default: two parameters, and on
+    the train the adjoint's KS gradient is a few per cent off, docs/optimisation.md),
     cached per point because IPOPT asks for the value and the Jacobian at the same lags."""
 
-    def __init__(self, model, force_names, scale, t_end, opts):
+    def __init__(self, model, force_names, scale, t_end, opts, method="forward"):
         ca.Callback.__init__(self)
         from ltdmodel.sensitivity import Final, SmoothMax
 
         self.model, self.t, self.opts = model, np.array([0.0, t_end]), opts
+        self.method = method
         self.outputs = [SmoothMax(force_names, SHARPNESS, scale=scale, reference=scale,
                                   absolute=True, label="peak"),
                         Final("s_head", label="distance", scale=1e3)]
@@ -75,11 +79,13 @@ class Objective(ca.Callback):
     def point(self, lags):
         from ltdmodel.sensitivity import sensitivities
 
-        key = tuple(np.round(np.asarray(lags, dtype=float).ravel(), 12))
+        # IPOPT may step outside the bounds by rounding (~1e-9 s); a lag cannot be negative
+        lags = np.clip(np.asarray(lags, dtype=float).ravel(), *BOUNDS)
+        key = tuple(np.round(lags, 12))
         if key not in self.cache:
             self.calls += 1
             s = sensitivities(self.model, self.t, self.outputs, list(LAGS),
-                              values=dict(zip(LAGS, key)), method="adjoint", **self.opts)
+                              values=dict(zip(LAGS, key)), method=self.method, **self.opts)
             self.cache = {key: (s.values, s.jacobian)}
         return self.cache[key]
 
@@ -119,29 +125,8 @@ class Objective(ca.Callback):
         return self._jac
 
 
-def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6):
-    """IPOPT from the baseline lags, then the grid check.  Returns a dict."""
-    a0, _ = baseline
-    names = train.coupling_force_names()
-    scale = a0["max_coupler_force_kN"] * 1e3
-    opts = dict(GRADIENT_TOLERANCES)
-    f = Objective(model, names, scale, t_end, opts)
-    lags = ca.MX.sym("x", 2)
-    ks, dist = f(lags)
-    d0 = a0["braking_distance_m"]
-    nlp = {"x": lags, "f": ks / scale, "g": dist}
-    solver = ca.nlpsol("ipopt", "ipopt", nlp, {
-        "ipopt.hessian_approximation": "limited-memory", "ipopt.print_level": 0,
-        "print_time": False, "ipopt.tol": 1e-5, "ipopt.acceptable_tol": 1e-4,
-        "ipopt.max_iter": 30, "ipopt.sb": "yes"})
-    p0 = model.parameter_vector()
-    x_start = [min(max(p0[model.parameter_index(n)], BOUNDS[0]), BOUNDS[1]) for n in LAGS]
-    sol = solver(x0=x_start, lbx=[BOUNDS[0]] * 2, ubx=[BOUNDS[1]] * 2, lbg=-np.inf,
-                 ubg=(1 + margin) * d0)
-    iterations = int(solver.stats()["iter_count"])
-    best = [float(v) for v in np.asarray(sol["x"]).ravel()]
-    a_opt, res_opt = evaluate(train, model, dict(zip(LAGS, best)), t_end, tolerances)
-
+def check_grid(train, model, t_end, tolerances, grid_n):
+    """Plain runs over a grid_n x grid_n grid of the two lags: (grid s, peak kN, distance m)."""
     grid = np.linspace(BOUNDS[0], BOUNDS[1], grid_n)
     G = np.full((grid_n, grid_n), np.nan)
     D = np.full((grid_n, grid_n), np.nan)
@@ -149,11 +134,40 @@ def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6):
         for j, tl in enumerate(grid):
             a, _ = evaluate(train, model, {"slave_lag": sl, "tail_lag": tl}, t_end, tolerances)
             G[i, j], D[i, j] = a["max_coupler_force_kN"], a["braking_distance_m"]
-    feasible = D <= (1 + margin) * d0
-    grid_best = float(np.min(G[feasible])) if feasible.any() else float("nan")
+    return grid, G, D
+
+
+def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6, max_iter=MAX_ITER):
+    """The grid, IPOPT from its best feasible point, a plain re-run.  Returns a dict."""
+    a0, _ = baseline
+    d0 = a0["braking_distance_m"]
+    d_limit = (1 + margin) * d0
+    grid, G, D = check_grid(train, model, t_end, tolerances, grid_n)
+    feasible = D <= d_limit
+    if not feasible.any():
+        raise RuntimeError(f"brake-timing: no point of the {grid_n} x {grid_n} grid keeps the "
+                           f"braking distance within {d_limit:.0f} m; raise --margin")
+    grid_best = float(np.min(G[feasible]))
+    i, j = np.unravel_index(int(np.argmin(np.where(feasible, G, np.inf))), G.shape)
+    x_start = [float(grid[i]), float(grid[j])]
+
+    names = train.coupling_force_names()
+    scale = grid_best * 1e3  # the KS scale at the level of the optimum (its error bound)
+    f = Objective(model, names, scale, t_end, dict(GRADIENT_TOLERANCES))
+    lags = ca.MX.sym("x", 2)
+    ks, dist = f(lags)
+    nlp = {"x": lags, "f": ks / scale, "g": dist}
+    solver = ca.nlpsol("ipopt", "ipopt", nlp, {
+        "ipopt.hessian_approximation": "limited-memory", "ipopt.print_level": 0,
+        "print_time": False, "ipopt.tol": 1e-5, "ipopt.acceptable_tol": 1e-4,
+        "ipopt.max_iter": int(max_iter), "ipopt.sb": "yes", "ipopt.bound_relax_factor": 0.0})
+    sol = solver(x0=x_start, lbx=[BOUNDS[0]] * 2, ubx=[BOUNDS[1]] * 2, lbg=-np.inf,
+                 ubg=d_limit)
+    best = [float(v) for v in np.asarray(sol["x"]).ravel()]
+    a_opt, res_opt = evaluate(train, model, dict(zip(LAGS, best)), t_end, tolerances)
     return {
-        "lags": best, "iterations": iterations, "evaluations": f.calls,
-        "status": solver.stats()["return_status"],
+        "lags": best, "start": x_start, "iterations": int(solver.stats()["iter_count"]),
+        "evaluations": f.calls, "status": solver.stats()["return_status"],
         "optimum": a_opt, "optimum_res": res_opt, "grid": grid, "grid_force_kN": G,
         "grid_distance_m": D, "grid_best_kN": grid_best,
     }
@@ -166,6 +180,7 @@ def add_arguments(p):
     p.add_argument("--wagons", type=int, default=None,
                    help="number of wagons (default 210, split behind two locomotives)")
     p.add_argument("--grid", type=int, default=6, help="points per lag of the check grid")
+    p.add_argument("--max-iter", type=int, default=MAX_ITER, help="IPOPT iteration limit")
 
 
 def _summary(lags, a):
@@ -184,13 +199,15 @@ def run(args):
     model = ltd.compile(train)
     base_vals = [float(model.parameter_vector()[model.parameter_index(n)]) for n in LAGS]
     base = evaluate(train, model, {}, T_END, TOLERANCES)
-    r = optimise(train, model, base, args.margin, T_END, TOLERANCES, args.grid)
+    r = optimise(train, model, base, args.margin, T_END, TOLERANCES, args.grid,
+                 getattr(args, "max_iter", MAX_ITER))
     a0, a1 = base[0], r["optimum"]
     d_limit = (1 + args.margin) * a0["braking_distance_m"]
     out = {
         "baseline": _summary(base_vals, a0),
         "optimum": _summary(r["lags"], a1),
         "iterations": r["iterations"],
+        "ipopt_start": {"slave_lag_s": r["start"][0], "tail_lag_s": r["start"][1]},
         "simulations_with_gradient": r["evaluations"],
         "ipopt_status": r["status"],
         "grid_best_kN": r["grid_best_kN"],
@@ -252,8 +269,10 @@ def report(r):
              f"  {'':26s} {'baseline':>10s} {'optimum':>10s}"]
     for label, key, fmt in rows:
         lines.append(f"  {label:26s} {fmt.format(b[key]):>10s} {fmt.format(o[key]):>10s}")
-    lines.append(f"  IPOPT: {r['iterations']} iterations ({r['ipopt_status']}); distance limit "
-                 f"{r['distance_limit_m']:.0f} m")
+    st = r["ipopt_start"]
+    lines.append(f"  IPOPT from the grid's best point ({st['slave_lag_s']:.2f} s, "
+                 f"{st['tail_lag_s']:.2f} s): {r['iterations']} iterations "
+                 f"({r['ipopt_status']}); distance limit {r['distance_limit_m']:.0f} m")
     lines.append(f"  check grid ({r['grid_points']} plain runs): best feasible "
                  f"{r['grid_best_kN']:.0f} kN; optimum within 1 % of it or better: "
                  + ("yes" if r["verified_grid"] else "NO")

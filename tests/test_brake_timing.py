@@ -45,7 +45,8 @@ def test_objective_gradient_matches_central_differences(small):
 
 
 def test_study_verifies_its_optimum_on_a_small_train():
-    r = bt.run(argparse.Namespace(margin=0.05, wagons=12, grid=3, no_plots=True, out="unused"))
+    r = bt.run(argparse.Namespace(margin=0.05, wagons=12, grid=3, no_plots=True, out="unused",
+                                  max_iter=15))
     assert r["verified_distance"] and r["verified_grid"]
     assert r["optimum"]["braking_distance_m"] <= r["distance_limit_m"] * (1 + 1e-6)
     assert r["optimum"]["max_coupler_force_kN"] <= 1.01 * r["grid_best_kN"]
