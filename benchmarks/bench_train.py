@@ -7,6 +7,14 @@ wagons, against scipy's solve_ivp (BDF with the model's own sparse Jacobian).
 ``--codegen N ...``: also run these sizes with the compiled DAE (ltdmodel.codegen; the
 compile column then includes code generation and gcc, or a disk-cache hit).
 
+Scaling: a train of N wagons has one HXD1 per 105 wagons (the paper's 1+1 train
+repeated: 420 wagons = 2+2, 840 = 4+4, the locomotives spread evenly, distributed
+power), so that its physics, and the steps IDAS needs, are those of the 210-wagon
+train and the ratio measures the cost of size.  ``--two-locomotives N ...`` adds rows
+with N wagons behind only two locomotives (the study's ``--wagons N``): a different,
+far harsher train (the brake reaches its middle late, the gears go solid), shown for
+what it costs, not for scaling.
+
 Prints a table and writes it to benchmarks/results/bench_train.txt.  Not a test.  The
 machine has 2 cores shared with other work: wall times are noisy (the run prints the
 load average).
@@ -28,9 +36,14 @@ from studies.full_braking import TOLERANCES, analyse, build_train, stop_time
 OUT = Path(__file__).parent / "results" / "bench_train.txt"
 
 
-def idas_run(gear, wagons, params=None, codegen=False):
+def locomotives_for(wagons):
+    """One locomotive per 105 wagons, at least two (the 1+1 train repeated)."""
+    return max(2, int(round(wagons / 105)))
+
+
+def idas_run(gear, wagons, params=None, codegen=False, locomotives=None):
     tb = time.perf_counter()
-    train = build_train(gear, wagons)
+    train = build_train(gear, wagons, locomotives=locomotives or locomotives_for(wagons))
     model = ltd.compile(train)
     compile_time = time.perf_counter() - tb
     t = np.linspace(0, 100, 1001)
@@ -78,23 +91,31 @@ def main(argv=None):
                     help="sizes also run with solve_ivp (slow)")
     ap.add_argument("--codegen", type=int, nargs="*", default=[210],
                     help="sizes also run with the compiled DAE (gcc; slow to compile)")
+    ap.add_argument("--two-locomotives", type=int, nargs="*", default=[420],
+                    help="sizes also run behind only two locomotives")
     ap.add_argument("--no-damping-check", action="store_true")
+    ap.add_argument("--no-phases", action="store_true",
+                    help="skip the steps-per-phase runs")
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
     lines = [f"bench_train: full-service braking 79.6 km/h -> stop, 100 s of train time, "
              f"tolerances {TOLERANCES}",
              f"load average at start: {os.getloadavg()} (2 shared cores: timings are noisy)",
-             "", f"{'gear':7s}{'code':>5s}{'wagons':>7s}{'states':>8s}{'compile s':>11s}"
+             "", f"{'gear':7s}{'code':>5s}{'wagons':>7s}{'locos':>6s}{'states':>8s}"
+             f"{'compile s':>11s}"
              f"{'wall s':>9s}"
              f"{'steps':>8s}{'dist m':>9s}{'time s':>8s}{'Fmax kN':>9s}{'wagon':>7s}"]
     print("\n".join(lines), flush=True)
-    base = {}
+    base, walls, scipy_ratio = {}, {}, {}
     for wagons in args.sizes:
         for gear in ("wedge", "lookup"):
             for cg in ((False, True) if wagons in args.codegen else (False,)):
                 train, model, res, ct, a = idas_run(gear, wagons, codegen=cg)
                 base.setdefault(gear, res.wall_time)
-                row = (f"{gear:7s}{('C' if cg else 'VM'):>5s}{wagons:7d}{model.nx:8d}{ct:11.2f}"
+                if not cg:
+                    walls[gear, wagons] = res.wall_time
+                row = (f"{gear:7s}{('C' if cg else 'VM'):>5s}{wagons:7d}"
+                       f"{locomotives_for(wagons):6d}{model.nx:8d}{ct:11.2f}"
                        f"{res.wall_time:9.2f}"
                        f"{res.stats['nsteps']:8d}{a['braking_distance_m']:9.1f}"
                        f"{a['braking_time_s']:8.2f}{a['max_coupler_force_kN']:9.0f}"
@@ -109,9 +130,46 @@ def main(argv=None):
                        f"{ts:.2f} s; IDAS is {wall / res.wall_time:.1f}x faster")
                 print(row, flush=True)
                 lines.append(row)
+                scipy_ratio[gear, wagons] = wall / walls[gear, wagons]
+    for wagons in args.two_locomotives:
+        for gear in ("wedge", "lookup"):
+            train, model, res, ct, a = idas_run(gear, wagons, locomotives=2)
+            row = (f"{gear:7s}{'VM':>5s}{wagons:7d}{2:6d}{model.nx:8d}{ct:11.2f}"
+                   f"{res.wall_time:9.2f}{res.stats['nsteps']:8d}"
+                   f"{a['braking_distance_m']:9.1f}{a['braking_time_s']:8.2f}"
+                   f"{a['max_coupler_force_kN']:9.0f}{str(a['max_force_wagon']):>7s}"
+                   "   (two locomotives only: not a scaling row)")
+            print(row, flush=True)
+            lines.append(row)
+    lines.append("")
+    lines.append("targets (issue #4): 210 wagons <= 1 s wall; 840 wagons <= 5x the 210-wagon "
+                 "time; >= 5x faster than scipy")
+    lo, hi = min(args.sizes), max(args.sizes)
     for gear in ("wedge", "lookup"):
-        if gear in base and len(args.sizes) > 1:
-            lines.append(f"{gear}: wall time ratio largest/smallest size: see rows above")
+        if (gear, lo) in walls:
+            w = walls[gear, lo]
+            lines.append(f"  {gear}: {lo} wagons {w:.2f} s ({'met' if w <= 1 else 'NOT met'})")
+        if (gear, hi) in walls and hi != lo:
+            q = walls[gear, hi] / walls[gear, lo]
+            lines.append(f"  {gear}: {hi}/{lo} wagons wall ratio {q:.1f} "
+                         f"({'met' if q <= 5 else 'NOT met'}, size ratio {hi / lo:.0f})")
+        if (gear, lo) in scipy_ratio:
+            q = scipy_ratio[gear, lo]
+            lines.append(f"  {gear}: IDAS {q:.1f}x faster than scipy BDF "
+                         f"({'met' if q >= 5 else 'NOT met'})")
+    if not args.no_phases:
+        lines.append("")
+        lines.append("where the steps go, wedge, 210 wagons (runs from 0 to each end time):")
+        train, model, _, _, _ = idas_run("wedge", 210)
+        prev = 0
+        for end in (10, 20, 30, 40, 60, 100):
+            t = np.linspace(0, end, 10 * end + 1)
+            res = ltd.simulate(model, t, progress=False, **TOLERANCES)
+            n = res.stats["nsteps"]
+            row = f"  0-{end:3d} s: {n:6d} steps ({n - prev:+6d} in the last interval)"
+            prev = n
+            print(row, flush=True)
+            lines.append(row)
     if not args.no_damping_check:
         lines.append("")
         lines.append("stick_damping (micro-slip damping of stuck gears), wedge, 210 wagons:")

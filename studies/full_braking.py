@@ -3,7 +3,10 @@
 170 kPa reduction from 79.6 km/h to a stop: Table 3 and Figure 10 of Lei et al. 2019.
 The train is ``studies/consists/shuohuang_1p1.toml`` (HXD1 + 105 C80 + HXD1 + 105 C80
 + controllable tail device) with its calibrated brake settings (docs/validation.md);
-``--wagons N`` puts N wagons behind the two locomotives (split evenly).
+``--wagons N`` puts N wagons behind the two locomotives (split evenly);
+``--locomotives L`` with it spreads them behind L locomotives instead (distributed
+power: the first is the master, the others slaves by radio, each ``slave_lag`` late),
+e.g. ``--wagons 840 --locomotives 8`` is four 1+1 trains coupled.
 
 Definitions (docs/validation.md):
 
@@ -51,17 +54,23 @@ def consist_path(name="shuohuang_1p1.toml"):
     return resources.files("studies") / "consists" / name
 
 
-def build_train(gear="wedge", wagons=None, speed_kmh=79.6, params=None, consist=None):
+def build_train(gear="wedge", wagons=None, speed_kmh=79.6, params=None, consist=None,
+                locomotives=2):
     """The study's train: the consist file, or ``wagons`` wagons split evenly behind
-    two locomotives (tail device kept); params override the file's values."""
+    ``locomotives`` HXD1 (tail device kept); params override the file's values."""
     spec = load_consist(consist or consist_path())
     vehicles = list(spec.vehicles)
     if wagons is not None:
-        front = wagons // 2
+        if locomotives < 1 or wagons < locomotives:
+            raise ValueError(f"need at least one locomotive and one wagon behind each, got "
+                             f"{locomotives} locomotives for {wagons} wagons")
         tail = [v for v in vehicles if v.type in ("TAIL", "train-tail-device")]
-        vehicles = ([VehicleSpec("HXD1", "master")] + [VehicleSpec("C80")] * front
-                    + [VehicleSpec("HXD1", "slave")] + [VehicleSpec("C80")] * (wagons - front)
-                    + tail)
+        split = np.diff(np.linspace(0, wagons, locomotives + 1).round().astype(int))
+        vehicles = []
+        for i, n in enumerate(split):
+            vehicles += [VehicleSpec("HXD1", "master" if i == 0 else "slave")]
+            vehicles += [VehicleSpec("C80")] * int(n)
+        vehicles += tail
     p = dict(spec.params)
     p.update(params or {})
     return Train(spec.name, vehicles, gear=gear, v0=speed_kmh / 3.6, params=p)
@@ -129,6 +138,9 @@ def add_arguments(p):
     p.add_argument("--wagons", type=int, default=None,
                    help="number of wagons, split evenly behind the two locomotives "
                         "(default: the consist file's 210)")
+    p.add_argument("--locomotives", type=int, default=2,
+                   help="with --wagons: locomotives the wagons are split behind (default 2; "
+                        "distributed power, the first is the master)")
     p.add_argument("--speed-kmh", type=float, default=79.6, help="initial speed (km/h)")
 
 
@@ -136,7 +148,10 @@ def run(args):
     tb = time.perf_counter()
     if args.wagons is not None and args.wagons < 2:
         raise ValueError("--wagons must be at least 2")
-    train = build_train(args.gear, args.wagons, args.speed_kmh)
+    if getattr(args, "locomotives", 2) != 2 and args.wagons is None:
+        raise ValueError("--locomotives needs --wagons")
+    train = build_train(args.gear, args.wagons, args.speed_kmh,
+                        locomotives=getattr(args, "locomotives", 2))
     build = time.perf_counter() - tb
     model, res, compile_time = run_braking(train)
     a = analyse(train, res)

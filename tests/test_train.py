@@ -81,6 +81,22 @@ def test_builtin_consist_is_the_papers_train():
     assert tr.length == pytest.approx(210 * 12 + 2 * 35.222)
 
 
+def test_study_train_spreads_wagons_behind_locomotives():
+    """full-braking's --wagons / --locomotives: wagons split as evenly as possible behind
+    the locomotives, the first the master, the tail device kept, bad splits refused."""
+    from studies.full_braking import build_train, consist_path
+
+    tr = build_train("wedge", 10, locomotives=3)
+    assert tr.kinds == (["locomotive"] + ["wagon"] * 3 + ["locomotive"] + ["wagon"] * 4
+                        + ["locomotive"] + ["wagon"] * 3)
+    assert tr.roles == {0: "master", 4: "slave", 9: "slave"}
+    assert tr.has_tail_device
+    assert build_train("wedge", 210).kinds == Train.from_toml(consist_path()).kinds
+    with pytest.raises(ValueError, match="need at least one locomotive and one wagon behind "
+                                         "each, got 4 locomotives for 3 wagons"):
+        build_train("wedge", 3, locomotives=4)
+
+
 def write(tmp_path, text):
     p = tmp_path / "c.toml"
     p.write_text(text)
