@@ -106,7 +106,7 @@ def main(argv=None):
              f"{'wall s':>9s}"
              f"{'steps':>8s}{'dist m':>9s}{'time s':>8s}{'Fmax kN':>9s}{'wagon':>7s}"]
     print("\n".join(lines), flush=True)
-    base, walls, scipy_ratio = {}, {}, {}
+    base, walls, scipy_ratio, per_step = {}, {}, {}, {}
     for wagons in args.sizes:
         for gear in ("wedge", "lookup"):
             for cg in ((False, True) if wagons in args.codegen else (False,)):
@@ -114,6 +114,7 @@ def main(argv=None):
                 base.setdefault(gear, res.wall_time)
                 if not cg:
                     walls[gear, wagons] = res.wall_time
+                    per_step[gear, wagons] = res.wall_time / res.stats["nsteps"] / model.nx
                 row = (f"{gear:7s}{('C' if cg else 'VM'):>5s}{wagons:7d}"
                        f"{locomotives_for(wagons):6d}{model.nx:8d}{ct:11.2f}"
                        f"{res.wall_time:9.2f}"
@@ -127,7 +128,7 @@ def main(argv=None):
                 row = (f"  scipy solve_ivp BDF (sparse jac), {gear}, {wagons} wagons: "
                        f"{wall:.2f} s wall, {sol.t.size} outputs, {sol.nfev} rhs, "
                        f"{sol.njev} jac, status {sol.status}; distance {dist:.1f} m, stop "
-                       f"{ts:.2f} s; IDAS is {wall / res.wall_time:.1f}x faster")
+                       f"{ts:.2f} s; IDAS (VM) is {wall / walls[gear, wagons]:.1f}x faster")
                 print(row, flush=True)
                 lines.append(row)
                 scipy_ratio[gear, wagons] = wall / walls[gear, wagons]
@@ -152,7 +153,9 @@ def main(argv=None):
         if (gear, hi) in walls and hi != lo:
             q = walls[gear, hi] / walls[gear, lo]
             lines.append(f"  {gear}: {hi}/{lo} wagons wall ratio {q:.1f} "
-                         f"({'met' if q <= 5 else 'NOT met'}, size ratio {hi / lo:.0f})")
+                         f"({'met' if q <= 5 else 'NOT met'}, size ratio {hi / lo:.0f}); "
+                         f"wall per step and state {per_step[gear, hi] * 1e9:.0f} against "
+                         f"{per_step[gear, lo] * 1e9:.0f} ns")
         if (gear, lo) in scipy_ratio:
             q = scipy_ratio[gear, lo]
             lines.append(f"  {gear}: IDAS {q:.1f}x faster than scipy BDF "
