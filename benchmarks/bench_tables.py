@@ -100,7 +100,7 @@ def compiled(funcs, tag):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=100, help="lookups per evaluation")
+    ap.add_argument("--n", type=int, default=40, help="lookups per evaluation")
     ap.add_argument("--reps", type=int, default=300)
     ap.add_argument("--out", type=Path, default=OUT)
     a = ap.parse_args(argv)

@@ -41,9 +41,13 @@ def locomotives_for(wagons):
     return max(2, int(round(wagons / 105)))
 
 
+TABLES = "softplus"
+
+
 def idas_run(gear, wagons, params=None, codegen=False, locomotives=None):
     tb = time.perf_counter()
-    train = build_train(gear, wagons, locomotives=locomotives or locomotives_for(wagons))
+    train = build_train(gear, wagons, locomotives=locomotives or locomotives_for(wagons),
+                        tables=TABLES)
     model = ltd.compile(train)
     compile_time = time.perf_counter() - tb
     t = np.linspace(0, 100, 1001)
@@ -96,10 +100,14 @@ def main(argv=None):
     ap.add_argument("--no-damping-check", action="store_true")
     ap.add_argument("--no-phases", action="store_true",
                     help="skip the steps-per-phase runs")
+    ap.add_argument("--tables", choices=("softplus", "box"), default="softplus",
+                    help="the gears' corner rounding (components.friction_gear)")
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
+    global TABLES
+    TABLES = args.tables
     lines = [f"bench_train: full-service braking 79.6 km/h -> stop, 100 s of train time, "
-             f"tolerances {TOLERANCES}",
+             f"tolerances {TOLERANCES}, gear tables {args.tables!r}",
              f"load average at start: {os.getloadavg()} (2 shared cores: timings are noisy)",
              "", f"{'gear':7s}{'code':>5s}{'wagons':>7s}{'locos':>6s}{'states':>8s}"
              f"{'compile s':>11s}"

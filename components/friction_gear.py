@@ -28,11 +28,30 @@ import casadi as ca
 import numpy as np
 
 from ltdmodel.component import der, value_of
-from ltdmodel.smooth import smooth_positive_part, softplus
+from ltdmodel.errors import ModelError
+from ltdmodel.smooth import box_interp, smooth_interp, smooth_positive_part, softplus
 from ltdmodel.translational import Compliant
 
 from .coupler_gap import gap_stroke
 from .rigid_stop import rigid_stop_force
+
+
+def _softplus_table(x, xs, ys, width, corners=None):
+    return smooth_interp(x, xs, ys, width, corners)
+
+
+def _box_table(x, xs, ys, width, corners=None):
+    return box_interp(x, xs, ys, BOX_FACTOR * width)
+
+
+#: "box" tables average over +-BOX_FACTOR * stroke_width: at 2 their corners have the
+#: largest curvature of the softplus corner of width stroke_width (slope change / 4w) and
+#: a smaller error at the corner (slope change * w / 2 against w ln 2); at 1 the
+#: 210-wagon brake took 59,944 IDAS steps instead of 15,065 (docs/architecture.md)
+BOX_FACTOR = 2.0
+
+#: the corner rounding of the characteristic tables, by name (FrictionGear ``tables``)
+TABLES = {"softplus": _softplus_table, "box": _box_table}
 
 
 def envelope_rate(F, v, upper, lower, k, force_width, velocity_width):
@@ -76,13 +95,23 @@ class FrictionGear(Compliant):
     velocity_width: rounding of the stroke rate's sign and modulus (m/s);
     stick_damping: viscous damping of the stuck gear (N s/m), saturating at
     ``stick_damping * velocity_width * 10`` so that it only damps the small elastic
-    oscillations of a stuck gear (micro-slip), never the friction work of a stroke.
+    oscillations of a stuck gear (micro-slip), never the friction work of a stroke;
+    tables: how the characteristic tables are rounded at their corners: "softplus"
+    (default, ``smooth_interp``, C-infinity, one exp/log1p pair per corner) or "box"
+    (``box_interp``, the table averaged over ``+-BOX_FACTOR * stroke_width``: C1, within
+    2.5 kN of the softplus form for the MT-2's series spring, at a cost independent of the table's
+    size: with C code generation the 210-wagon brake runs ~3x faster;
+    docs/architecture.md, "Speed").
     """
 
     def __init__(self, name, *, transition_stiffness, travel, solid_stiffness, gap=0.0,
                  stroke_width=5e-4, force_width=2e3, velocity_width=1e-3, stick_damping=0.0,
-                 s_rel0=0.0, force_scale=1e6):
+                 s_rel0=0.0, force_scale=1e6, tables="softplus"):
         super().__init__(name, s_rel0)
+        if tables not in TABLES:
+            raise ModelError(f"{type(self).__name__} '{name}': tables must be one of "
+                             f"{tuple(TABLES)}, got {tables!r}")
+        self.interp = TABLES[tables]
         for pname, val, unit in (("transition_stiffness", transition_stiffness, "N/m"),
                                  ("solid_stiffness", solid_stiffness, "N/m"),
                                  ("travel", travel, "m")):

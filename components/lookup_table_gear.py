@@ -37,8 +37,8 @@ class LookupTableGear(FrictionGear):
         w = self.smoothing["stroke"]
         # the blend and the corner terms are shared by the two bounds (same values)
         shared = ({}, {}, {})
-        upper = signed_curve(s, (sl, fl), (su, fu), w, shared)
-        lower = signed_curve(s, (su, fu), (sl, fl), w, shared)
+        upper = signed_curve(s, (sl, fl), (su, fu), w, shared, self.interp)
+        lower = signed_curve(s, (su, fu), (sl, fl), w, shared, self.interp)
         return upper, lower
 
     @classmethod
@@ -51,7 +51,7 @@ class LookupTableGear(FrictionGear):
                    unloading=(data.unloading_stroke, data.unloading_force), **kw)
 
 
-def signed_curve(s, pos, neg, width, shared=None):
+def signed_curve(s, pos, neg, width, shared=None, interp=None):
     """``f_pos(s)`` for s > 0 and ``-f_neg(-s)`` for s < 0, exactly 0 at s = 0.
 
     The two sides are blended with ``(1 + tanh(s / width)) / 2`` instead of rounding the
@@ -61,13 +61,15 @@ def signed_curve(s, pos, neg, width, shared=None):
     extrapolates linearly through the origin and the blend is monotone.
 
     ``shared``: optional ``({}, {}, {})`` reused across calls with the same ``s`` and
-    ``width`` (the blend and the softplus corner terms of each side are built once)."""
+    ``width`` (the blend and the softplus corner terms of each side are built once).
+    ``interp``: the table function (default ``smooth_interp``; FrictionGear ``tables``)."""
+    interp = interp or smooth_interp
     blend, c_pos, c_neg = shared if shared is not None else ({}, None, None)
     h = blend.get("h")
     if h is None:
         h = blend["h"] = 0.5 * (1 + ca.tanh(s / width))
-    return (h * smooth_interp(s, *pos, width, c_pos)
-            - (1 - h) * smooth_interp(-s, *neg, width, c_neg))
+    return (h * interp(s, *pos, width, c_pos)
+            - (1 - h) * interp(-s, *neg, width, c_neg))
 
 
 def mirrored_pair(s_pos, f_pos, s_neg, f_neg):

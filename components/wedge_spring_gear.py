@@ -17,7 +17,7 @@ import numpy as np
 
 from ltdmodel.component import value_of
 from ltdmodel.errors import ModelError
-from ltdmodel.smooth import smooth_abs, smooth_interp
+from ltdmodel.smooth import smooth_abs
 
 from .friction_gear import FrictionGear, check_curve, mirrored
 
@@ -67,7 +67,7 @@ class WedgeSpringGear(FrictionGear):
         scale = self.parameter("spring_scale", scale, "-", "scale of the main spring",
                                lower=0.0)
         w = self.smoothing
-        Fs = scale * smooth_interp(s, *mirrored(ss, fs, fs), w["stroke"])  # odd in s
+        Fs = scale * self.interp(s, *mirrored(ss, fs, fs), w["stroke"])  # odd in s
         mu = friction_coefficient(v, h1, h2, h3, w["velocity"])
         self.output("mu", mu, "-", "friction coefficient (eq 8)")
         self.output("spring_force", Fs, "N", "main spring force F_s")

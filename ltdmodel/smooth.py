@@ -74,3 +74,50 @@ def smooth_interp(x, xs, ys, width, corners=None):
                     term = corners[float(xi)] = softplus(x - xi, width)
             f = f + ds * term
     return f
+
+
+_BOX = {}
+
+
+def box_interp(x, xs, ys, width):
+    """Piecewise-linear interpolation through (xs, ys) averaged over ``[x - width, x + width]``.
+
+    ``(G(x + width) - G(x - width)) / (2 width)``, G the exact integral of the linear
+    interpolant (linear extrapolation beyond the table): exact farther than ``width`` from
+    every corner, a parabola across each corner (within ``width / 4 * |slope change|`` of
+    the linear interpolant there), continuously differentiable.  Unlike
+    :func:`smooth_interp` its cost does not grow with the table: G is found by binary search
+    (``casadi.low``) in one MX function per table, called from SX expressions as a call
+    node (``benchmarks/bench_tables.py``: about 30x cheaper per lookup than the softplus sum
+    of a 53-point table in C, 1.6x in the virtual machine).  ``xs`` strictly increasing,
+    corners at least ``2 width`` apart for the error bound.
+    """
+    xs = np.asarray(xs, dtype=float)
+    ys = np.asarray(ys, dtype=float)
+    if xs.ndim != 1 or xs.shape != ys.shape or xs.size < 2:
+        raise ValueError("box_interp: xs and ys must be 1-D of equal length >= 2")
+    if np.any(np.diff(xs) <= 0):
+        raise ValueError("box_interp: xs must be strictly increasing")
+    key = (xs.tobytes(), ys.tobytes())
+    if key not in _BOX:
+        _BOX[key] = _box_function(xs, ys, f"box_table_{len(_BOX)}")
+    f = _BOX[key]
+    if isinstance(x, ca.SX) or isinstance(width, ca.SX):
+        return f.call([ca.SX(x), ca.SX(width)], False, True)[0]
+    return f(x, width)
+
+
+def _box_function(xs, ys, name):
+    slopes = np.diff(ys) / np.diff(xs)
+    G = np.concatenate([[0.0], np.cumsum(np.diff(xs) * (ys[:-1] + ys[1:]) / 2)])
+    X, Y, S, GS = (ca.MX(ca.DM(v)) for v in (xs[:-1], ys[:-1], slopes, G[:-1]))
+    grid = ca.MX(ca.DM(xs))
+
+    def integral(u):
+        i = ca.fmin(ca.fmax(ca.low(grid, u), 0), xs.size - 2)
+        d = u - X[i]
+        return GS[i] + d * (Y[i] + 0.5 * S[i] * d)
+
+    x, w = ca.MX.sym("x"), ca.MX.sym("w")
+    return ca.Function(name, [x, w], [(integral(x + w) - integral(x - w)) / (2 * w)],
+                       ["x", "width"], ["f"], {"never_inline": True})

@@ -55,9 +55,11 @@ def consist_path(name="shuohuang_1p1.toml"):
 
 
 def build_train(gear="wedge", wagons=None, speed_kmh=79.6, params=None, consist=None,
-                locomotives=2):
+                locomotives=2, tables="softplus"):
     """The study's train: the consist file, or ``wagons`` wagons split evenly behind
-    ``locomotives`` HXD1 (tail device kept); params override the file's values."""
+    ``locomotives`` HXD1 (tail device kept); params override the file's values;
+    ``tables``: the gears' corner rounding (components.friction_gear, "softplus" or
+    "box")."""
     spec = load_consist(consist or consist_path())
     vehicles = list(spec.vehicles)
     if wagons is not None:
@@ -73,7 +75,8 @@ def build_train(gear="wedge", wagons=None, speed_kmh=79.6, params=None, consist=
         vehicles += tail
     p = dict(spec.params)
     p.update(params or {})
-    return Train(spec.name, vehicles, gear=gear, v0=speed_kmh / 3.6, params=p)
+    return Train(spec.name, vehicles, gear=gear, v0=speed_kmh / 3.6, params=p,
+                 gear_options={"tables": tables} if tables != "softplus" else None)
 
 
 def series(res, names):
@@ -142,6 +145,9 @@ def add_arguments(p):
                    help="with --wagons: locomotives the wagons are split behind (default 2; "
                         "distributed power, the first is the master)")
     p.add_argument("--speed-kmh", type=float, default=79.6, help="initial speed (km/h)")
+    p.add_argument("--tables", choices=("softplus", "box"), default="softplus",
+                   help="corner rounding of the gear tables: softplus (default, the validated "
+                        "runs) or box (O(1) lookups; ~3x faster with LTDMODEL_CODEGEN=1)")
 
 
 def run(args):
@@ -151,7 +157,8 @@ def run(args):
     if getattr(args, "locomotives", 2) != 2 and args.wagons is None:
         raise ValueError("--locomotives needs --wagons")
     train = build_train(args.gear, args.wagons, args.speed_kmh,
-                        locomotives=getattr(args, "locomotives", 2))
+                        locomotives=getattr(args, "locomotives", 2),
+                        tables=getattr(args, "tables", "softplus"))
     build = time.perf_counter() - tb
     model, res, compile_time = run_braking(train)
     a = analyse(train, res)
