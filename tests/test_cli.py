@@ -27,3 +27,18 @@ def test_cli_reports_a_bad_argument_as_an_error_not_a_traceback(capsys):
     assert main(["run", "full-braking", "--wagons", "1", "--json", "--no-plots"]) == 2
     err = capsys.readouterr().err
     assert "ltd run full-braking: error: --wagons must be at least 2" in err
+
+
+def test_cli_full_braking_with_distributed_power_and_box_tables(capsys):
+    """--wagons/--locomotives/--tables reach the train: 12 wagons behind 3 locomotives plus
+    the tail device, and the box tables give the softplus run's stop within 0.5 %."""
+    runs = {}
+    for tables in ("softplus", "box"):
+        assert main(["run", "full-braking", "--wagons", "12", "--locomotives", "3", "--tables",
+                     tables, "--json", "--no-plots"]) == 0
+        runs[tables] = json.loads(capsys.readouterr().out)
+    assert runs["box"]["n_vehicles"] == 15
+    for key in ("braking_distance_m", "braking_time_s"):
+        assert runs["box"][key] == pytest.approx(runs["softplus"][key], rel=5e-3)
+    assert main(["run", "full-braking", "--locomotives", "3", "--json", "--no-plots"]) == 2
+    assert "--locomotives needs --wagons" in capsys.readouterr().err
