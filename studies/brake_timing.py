@@ -137,7 +137,8 @@ def check_grid(train, model, t_end, tolerances, grid_n):
     return grid, G, D
 
 
-def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6, max_iter=MAX_ITER):
+def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6, max_iter=MAX_ITER,
+             gradient_tolerances=None):
     """The grid, IPOPT from its best feasible point, a plain re-run.  Returns a dict."""
     a0, _ = baseline
     d0 = a0["braking_distance_m"]
@@ -153,7 +154,7 @@ def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6, max_it
 
     names = train.coupling_force_names()
     scale = grid_best * 1e3  # the KS scale at the level of the optimum (its error bound)
-    f = Objective(model, names, scale, t_end, dict(GRADIENT_TOLERANCES))
+    f = Objective(model, names, scale, t_end, dict(gradient_tolerances or GRADIENT_TOLERANCES))
     lags = ca.MX.sym("x", 2)
     ks, dist = f(lags)
     nlp = {"x": lags, "f": ks / scale, "g": dist}
@@ -181,6 +182,8 @@ def add_arguments(p):
                    help="number of wagons (default 210, split behind two locomotives)")
     p.add_argument("--grid", type=int, default=6, help="points per lag of the check grid")
     p.add_argument("--max-iter", type=int, default=MAX_ITER, help="IPOPT iteration limit")
+    p.add_argument("--gradient-reltol", type=float, default=GRADIENT_TOLERANCES["reltol"],
+                   help="IDAS reltol of the runs with sensitivities (abstol: 1/100 of it)")
 
 
 def _summary(lags, a):
@@ -199,8 +202,9 @@ def run(args):
     model = ltd.compile(train)
     base_vals = [float(model.parameter_vector()[model.parameter_index(n)]) for n in LAGS]
     base = evaluate(train, model, {}, T_END, TOLERANCES)
+    rtol = getattr(args, "gradient_reltol", GRADIENT_TOLERANCES["reltol"])
     r = optimise(train, model, base, args.margin, T_END, TOLERANCES, args.grid,
-                 getattr(args, "max_iter", MAX_ITER))
+                 getattr(args, "max_iter", MAX_ITER), {"reltol": rtol, "abstol": rtol / 100})
     a0, a1 = base[0], r["optimum"]
     d_limit = (1 + args.margin) * a0["braking_distance_m"]
     out = {
@@ -208,6 +212,7 @@ def run(args):
         "optimum": _summary(r["lags"], a1),
         "iterations": r["iterations"],
         "ipopt_start": {"slave_lag_s": r["start"][0], "tail_lag_s": r["start"][1]},
+        "gradient_tolerances": {"reltol": rtol, "abstol": rtol / 100},
         "simulations_with_gradient": r["evaluations"],
         "ipopt_status": r["status"],
         "grid_best_kN": r["grid_best_kN"],
