@@ -31,6 +31,7 @@ from scipy.integrate import solve_ivp
 from scipy.sparse import csc_matrix
 
 import ltdmodel as ltd
+from components.friction_gear import TABLES as GEAR_TABLES
 from studies.full_braking import TOLERANCES, analyse, build_train, stop_time
 
 OUT = Path(__file__).parent / "results" / "bench_train.txt"
@@ -100,7 +101,7 @@ def main(argv=None):
     ap.add_argument("--no-damping-check", action="store_true")
     ap.add_argument("--no-phases", action="store_true",
                     help="skip the steps-per-phase runs")
-    ap.add_argument("--tables", choices=("softplus", "box"), default="softplus",
+    ap.add_argument("--tables", choices=tuple(GEAR_TABLES), default="softplus",
                     help="the gears' corner rounding (components.friction_gear)")
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)

@@ -42,6 +42,17 @@ def dead_zone(x, half_width, width):
     return softplus(x - half_width, width) - softplus(-x - half_width, width)
 
 
+def _table(xs, ys, who):
+    """(xs, ys) as float arrays, checked: 1-D, equal length >= 2, xs strictly increasing."""
+    xs = np.asarray(xs, dtype=float)
+    ys = np.asarray(ys, dtype=float)
+    if xs.ndim != 1 or xs.shape != ys.shape or xs.size < 2:
+        raise ValueError(f"{who}: xs and ys must be 1-D of equal length >= 2")
+    if np.any(np.diff(xs) <= 0):
+        raise ValueError(f"{who}: xs must be strictly increasing")
+    return xs, ys
+
+
 def smooth_interp(x, xs, ys, width, corners=None):
     """Piecewise-linear interpolation through (xs, ys), corners rounded by softplus.
 
@@ -56,12 +67,7 @@ def smooth_interp(x, xs, ys, width, corners=None):
     strokes): the softplus term of a corner is then built once and reused, which
     halves the exp/log1p evaluations of such pairs without changing any value.
     """
-    xs = np.asarray(xs, dtype=float)
-    ys = np.asarray(ys, dtype=float)
-    if xs.ndim != 1 or xs.shape != ys.shape or xs.size < 2:
-        raise ValueError("smooth_interp: xs and ys must be 1-D of equal length >= 2")
-    if np.any(np.diff(xs) <= 0):
-        raise ValueError("smooth_interp: xs must be strictly increasing")
+    xs, ys = _table(xs, ys, "smooth_interp")
     slopes = np.diff(ys) / np.diff(xs)
     f = ys[0] + slopes[0] * (x - xs[0])
     for xi, ds in zip(xs[1:-1], np.diff(slopes)):
@@ -92,12 +98,7 @@ def box_interp(x, xs, ys, width):
     of a 53-point table in C, 1.6x in the virtual machine).  ``xs`` strictly increasing,
     corners at least ``2 width`` apart for the error bound.
     """
-    xs = np.asarray(xs, dtype=float)
-    ys = np.asarray(ys, dtype=float)
-    if xs.ndim != 1 or xs.shape != ys.shape or xs.size < 2:
-        raise ValueError("box_interp: xs and ys must be 1-D of equal length >= 2")
-    if np.any(np.diff(xs) <= 0):
-        raise ValueError("box_interp: xs must be strictly increasing")
+    xs, ys = _table(xs, ys, "box_interp")
     key = (xs.tobytes(), ys.tobytes())
     if key not in _BOX:
         _BOX[key] = _box_function(xs, ys, f"box_table_{len(_BOX)}")

@@ -47,16 +47,15 @@ def evaluate(train, model, values, t_end, tolerances):
 
 class Objective(ca.Callback):
     """(lags) -> (KS max |f|, braking distance) for IPOPT: values and exact Jacobian from
-    IDAS sensitivities (ltdmodel.sensitivities; forward by default: two parameters, and on
-    the train the adjoint's KS gradient is a few per cent off, docs/optimisation.md),
+    IDAS forward sensitivities (ltdmodel.sensitivities: two parameters, and on the train
+    the adjoint's KS gradient is a few per cent off, docs/optimisation.md),
     cached per point because IPOPT asks for the value and the Jacobian at the same lags."""
 
-    def __init__(self, model, force_names, scale, t_end, opts, method="forward"):
+    def __init__(self, model, force_names, scale, t_end, opts):
         ca.Callback.__init__(self)
         from ltdmodel.sensitivity import Final, SmoothMax
 
         self.model, self.t, self.opts = model, np.array([0.0, t_end]), opts
-        self.method = method
         self.outputs = [SmoothMax(force_names, SHARPNESS, scale=scale, reference=scale,
                                   absolute=True, label="peak"),
                         Final("s_head", label="distance", scale=1e3)]
@@ -85,7 +84,7 @@ class Objective(ca.Callback):
         if key not in self.cache:
             self.calls += 1
             s = sensitivities(self.model, self.t, self.outputs, list(LAGS),
-                              values=dict(zip(LAGS, key)), method=self.method, **self.opts)
+                              values=dict(zip(LAGS, key)), method="forward", **self.opts)
             self.cache = {key: (s.values, s.jacobian)}
         return self.cache[key]
 
@@ -167,7 +166,8 @@ def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6, max_it
     best = [float(v) for v in np.asarray(sol["x"]).ravel()]
     a_opt, res_opt = evaluate(train, model, dict(zip(LAGS, best)), t_end, tolerances)
     return {
-        "lags": best, "start": x_start, "iterations": int(solver.stats()["iter_count"]),
+        "lags": best, "start": x_start, "distance_limit_m": d_limit,
+        "iterations": int(solver.stats()["iter_count"]),
         "evaluations": f.calls, "status": solver.stats()["return_status"],
         "optimum": a_opt, "optimum_res": res_opt, "grid": grid, "grid_force_kN": G,
         "grid_distance_m": D, "grid_best_kN": grid_best,
@@ -203,16 +203,17 @@ def run(args):
     base_vals = [float(model.parameter_vector()[model.parameter_index(n)]) for n in LAGS]
     base = evaluate(train, model, {}, T_END, TOLERANCES)
     rtol = getattr(args, "gradient_reltol", GRADIENT_TOLERANCES["reltol"])
+    gradient_tolerances = {"reltol": rtol, "abstol": rtol / 100}
     r = optimise(train, model, base, args.margin, T_END, TOLERANCES, args.grid,
-                 getattr(args, "max_iter", MAX_ITER), {"reltol": rtol, "abstol": rtol / 100})
+                 getattr(args, "max_iter", MAX_ITER), gradient_tolerances)
     a0, a1 = base[0], r["optimum"]
-    d_limit = (1 + args.margin) * a0["braking_distance_m"]
+    d_limit = r["distance_limit_m"]
     out = {
         "baseline": _summary(base_vals, a0),
         "optimum": _summary(r["lags"], a1),
         "iterations": r["iterations"],
         "ipopt_start": {"slave_lag_s": r["start"][0], "tail_lag_s": r["start"][1]},
-        "gradient_tolerances": {"reltol": rtol, "abstol": rtol / 100},
+        "gradient_tolerances": gradient_tolerances,
         "simulations_with_gradient": r["evaluations"],
         "ipopt_status": r["status"],
         "grid_best_kN": r["grid_best_kN"],

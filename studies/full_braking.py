@@ -28,6 +28,7 @@ import numpy as np
 
 import ltdmodel as ltd
 from components.consist import load_consist
+from components.friction_gear import TABLES
 from components.train import Train, VehicleSpec
 from ltdmodel.study import Study, save_figure
 
@@ -145,7 +146,7 @@ def add_arguments(p):
                    help="with --wagons: locomotives the wagons are split behind (default 2; "
                         "distributed power, the first is the master)")
     p.add_argument("--speed-kmh", type=float, default=79.6, help="initial speed (km/h)")
-    p.add_argument("--tables", choices=("softplus", "box"), default="softplus",
+    p.add_argument("--tables", choices=tuple(TABLES), default="softplus",
                    help="corner rounding of the gear tables: softplus (default, the validated "
                         "runs) or box (O(1) lookups; ~3x faster with LTDMODEL_CODEGEN=1)")
 

@@ -19,10 +19,10 @@ def small():
 
 
 def test_objective_gradient_matches_central_differences(small):
-    """The distance gradient (a final value) is exact to 1e-4; the KS gradient of the
-    adjoint is within 10 % of central differences on this stick-slip train (measured: 5 %
-    and 2 %, while forward sensitivities agree to 0.3 %: the backward problem's error,
-    docs/optimisation.md), which IPOPT tolerates and the study's grid check guards."""
+    """The objective's forward-sensitivity Jacobian matches central differences (the
+    distance to 1e-4, the KS peak to 5e-3); the adjoint's KS gradient only within 10 % on
+    this stick-slip train (measured: 5 % and 2 %: the backward problem's error,
+    docs/optimisation.md), which is why the study uses forward sensitivities."""
     from ltdmodel.sensitivity import sensitivities
 
     train, model = small
@@ -37,11 +37,12 @@ def test_objective_gradient_matches_central_differences(small):
         e[j] = h
         fd[:, j] = (f.point(x + e)[0] - f.point(x - e)[0]) / (2 * h)
     np.testing.assert_allclose(J[1], fd[1], rtol=1e-4)
-    np.testing.assert_allclose(J[0], fd[0], rtol=0.10)
+    np.testing.assert_allclose(J, fd, rtol=5e-3)
     assert J[1, 0] > 0  # a later slave brakes later: a longer braking distance
-    fwd = sensitivities(model, [0.0, T_END], f.outputs, list(bt.LAGS),
-                        values=dict(zip(bt.LAGS, x)), method="forward", **TIGHT)
-    np.testing.assert_allclose(fwd.jacobian, fd, rtol=5e-3)
+    adj = sensitivities(model, [0.0, T_END], f.outputs, list(bt.LAGS),
+                        values=dict(zip(bt.LAGS, x)), method="adjoint", **TIGHT)
+    np.testing.assert_allclose(adj.jacobian[1], fd[1], rtol=1e-4)
+    np.testing.assert_allclose(adj.jacobian[0], fd[0], rtol=0.10)
 
 
 def test_study_verifies_its_optimum_on_a_small_train():
