@@ -6,6 +6,11 @@ wagons, against scipy's solve_ivp (BDF with the model's own sparse Jacobian).
 
 ``--codegen N ...``: also run these sizes with the compiled DAE (ltdmodel.codegen; the
 compile column then includes code generation and gcc, or a disk-cache hit).
+``--wide-smoothing``: an experiment, not a setting of the study: box tables in C with the
+gears' smoothing widened (``WIDE``: force_width 20 kN, stroke_width 2 mm) and reltol 3e-4,
+for every IDAS row and for scipy, plus a light train (60 wagons behind one locomotive) run
+both ways; writes results/bench_train_wide.txt.  It shows what the step count costs and
+why the widths stay: the light train's peak force falls by a third (docs/architecture.md).
 
 Scaling: a train of N wagons has one HXD1 per 105 wagons (the paper's 1+1 train
 repeated: 420 wagons = 2+2, 840 = 4+4, the locomotives spread evenly, distributed
@@ -42,18 +47,23 @@ def locomotives_for(wagons):
     return max(2, int(round(wagons / 105)))
 
 
-TABLES = "softplus"
+#: what the runs use: the study's settings, or the experiment's (``--wide-smoothing``)
+SETUP = {"tables": "softplus", "params": {}, "tolerances": TOLERANCES}
+#: ``--wide-smoothing``: box tables in C, gear smoothing 20 kN (1 % of the MT-2's 2 MN) and
+#: 2 mm (2.5 % of its 83 mm travel) instead of 2 kN / 0.5 mm, reltol 3e-4
+WIDE = {"tables": "box", "params": {"force_width": 2e4, "stroke_width": 2e-3},
+        "tolerances": {"reltol": 3e-4, "abstol": 3e-5}}
 
 
 def idas_run(gear, wagons, params=None, codegen=False, locomotives=None):
     tb = time.perf_counter()
     train = build_train(gear, wagons, locomotives=locomotives or locomotives_for(wagons),
-                        tables=TABLES)
+                        tables=SETUP["tables"], params=SETUP["params"])
     model = ltd.compile(train)
     compile_time = time.perf_counter() - tb
     t = np.linspace(0, 100, 1001)
     res = ltd.simulate(model, t, params=params, progress=False, codegen=codegen,
-                       **TOLERANCES)
+                       **SETUP["tolerances"])
     a = analyse(train, res)
     return train, model, res, compile_time + res.build_time, a
 
@@ -79,14 +89,34 @@ def scipy_run(model, params=None, t_end=100.0):
 
     tw = time.perf_counter()
     sol = solve_ivp(rhs, (0.0, t_end), x0, method="BDF", jac=jac,
-                    t_eval=np.linspace(0, t_end, 1001), rtol=TOLERANCES["reltol"],
-                    atol=TOLERANCES["abstol"])
+                    t_eval=np.linspace(0, t_end, 1001), rtol=SETUP["tolerances"]["reltol"],
+                    atol=SETUP["tolerances"]["abstol"])
     wall = time.perf_counter() - tw
     X = sol.y * model.state_nominal[:, None]
     v = X[model.state_names.index("veh1.v")]
     s = X[model.state_names.index("s_head")]
     ts = stop_time(sol.t, v)
     return wall, sol, float(np.interp(ts, sol.t, s)), ts
+
+
+def light_train_check(wagons=60):
+    """The widened smoothing on a light train: ``wagons`` C80 behind one HXD1, where the
+    peak force is a slack impact of a few hundred kN rather than a 1.5 MN run-in."""
+    lines = ["", f"light train, wedge, {wagons} wagons behind one HXD1 (study settings, then "
+             "the experiment's):"]
+    for name, setup in (("study", {"tables": "softplus", "params": {},
+                                   "tolerances": TOLERANCES}), ("wide", WIDE)):
+        train = build_train("wedge", wagons, locomotives=1, tables=setup["tables"],
+                            params=setup["params"])
+        model = ltd.compile(train)
+        res = ltd.simulate(model, np.linspace(0, 100, 1001), progress=False,
+                           codegen=name == "wide", **setup["tolerances"])
+        a = analyse(train, res)
+        lines.append(f"  {name:5s}: {res.stats['nsteps']:6d} steps, distance "
+                     f"{a['braking_distance_m']:.1f} m, time {a['braking_time_s']:.2f} s, "
+                     f"Fmax {a['max_coupler_force_kN']:.0f} kN at wagon {a['max_force_wagon']}")
+        print(lines[-1], flush=True)
+    return lines
 
 
 def main(argv=None):
@@ -103,12 +133,23 @@ def main(argv=None):
                     help="skip the steps-per-phase runs")
     ap.add_argument("--tables", choices=tuple(GEAR_TABLES), default="softplus",
                     help="the gears' corner rounding (components.friction_gear)")
-    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--wide-smoothing", action="store_true",
+                    help="experiment: WIDE settings, every IDAS row in C, scipy on the same "
+                         "model, and a light-train check")
+    ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
-    global TABLES
-    TABLES = args.tables
+    wide = args.wide_smoothing
+    if wide:
+        SETUP.update(WIDE)
+        args.codegen = list(args.sizes)
+    else:
+        SETUP["tables"] = args.tables
+    if args.out is None:
+        args.out = OUT.with_name("bench_train_wide.txt") if wide else OUT
     lines = [f"bench_train: full-service braking 79.6 km/h -> stop, 100 s of train time, "
-             f"tolerances {TOLERANCES}, gear tables {args.tables!r}",
+             f"tolerances {SETUP['tolerances']}, gear tables {SETUP['tables']!r}, "
+             f"smoothing overrides {SETUP['params'] or 'none'}"
+             + (" (experiment: widened gear smoothing)" if wide else ""),
              f"load average at start: {os.getloadavg()} (2 shared cores: timings are noisy)",
              "", f"{'gear':7s}{'code':>5s}{'wagons':>7s}{'locos':>6s}{'states':>8s}"
              f"{'compile s':>11s}"
@@ -118,10 +159,11 @@ def main(argv=None):
     base, walls, scipy_ratio, per_step = {}, {}, {}, {}
     for wagons in args.sizes:
         for gear in ("wedge", "lookup"):
-            for cg in ((False, True) if wagons in args.codegen else (False,)):
+            cgs = (True,) if wide else (False, True) if wagons in args.codegen else (False,)
+            for cg in cgs:
                 train, model, res, ct, a = idas_run(gear, wagons, codegen=cg)
                 base.setdefault(gear, res.wall_time)
-                if not cg:
+                if cg == wide:
                     walls[gear, wagons] = res.wall_time
                     per_step[gear, wagons] = res.wall_time / res.stats["nsteps"] / model.nx
                 row = (f"{gear:7s}{('C' if cg else 'VM'):>5s}{wagons:7d}"
@@ -137,7 +179,8 @@ def main(argv=None):
                 row = (f"  scipy solve_ivp BDF (sparse jac), {gear}, {wagons} wagons: "
                        f"{wall:.2f} s wall, {sol.t.size} outputs, {sol.nfev} rhs, "
                        f"{sol.njev} jac, status {sol.status}; distance {dist:.1f} m, stop "
-                       f"{ts:.2f} s; IDAS (VM) is {wall / walls[gear, wagons]:.1f}x faster")
+                       f"{ts:.2f} s; IDAS ({'C' if wide else 'VM'}) is "
+                       f"{wall / walls[gear, wagons]:.1f}x faster")
                 print(row, flush=True)
                 lines.append(row)
                 scipy_ratio[gear, wagons] = wall / walls[gear, wagons]
@@ -176,7 +219,7 @@ def main(argv=None):
         prev = 0
         for end in (10, 20, 30, 40, 60, 100):
             t = np.linspace(0, end, 10 * end + 1)
-            res = ltd.simulate(model, t, progress=False, **TOLERANCES)
+            res = ltd.simulate(model, t, progress=False, **SETUP["tolerances"])
             n = res.stats["nsteps"]
             row = f"  0-{end:3d} s: {n:6d} steps ({n - prev:+6d} in the last interval)"
             prev = n
@@ -189,13 +232,15 @@ def main(argv=None):
         for c in (0.0, 1e6, 3e6, 1e7):
             t = np.linspace(0, 100, 1001)
             res = ltd.simulate(model, t, params={"stick_damping": c}, progress=False,
-                               **TOLERANCES)
+                               **SETUP["tolerances"])
             a = analyse(train, res)
             row = (f"  stick_damping {c:8.0e} N s/m: {res.stats['nsteps']:6d} steps, "
                    f"{res.wall_time:6.2f} s wall, distance {a['braking_distance_m']:.1f} m, "
                    f"Fmax {a['max_coupler_force_kN']:.0f} kN at wagon {a['max_force_wagon']}")
             print(row, flush=True)
             lines.append(row)
+    if wide:
+        lines += light_train_check()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"written {args.out}")
