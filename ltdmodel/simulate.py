@@ -47,8 +47,17 @@ def _grid_key(t):
 
 
 def _opts(model, options):
+    """DEFAULTS updated with ``options``; vector options (IDAS's per-state ``abstolv``, on
+    the scaled states like ``abstol``) become tuples, so that they can key the caches."""
     opts = dict(DEFAULTS)
     opts.update(options or {})
+    for k, v in opts.items():
+        if isinstance(v, (list, tuple, np.ndarray)):
+            opts[k] = tuple(float(a) for a in np.ravel(v))
+    n = model.nx + model.nz
+    if "abstolv" in opts and len(opts["abstolv"]) != n:
+        raise ModelError(f"simulate(): abstolv needs one tolerance per state and algebraic "
+                         f"variable of model '{model.name}' ({n}), got {len(opts['abstolv'])}")
     return opts
 
 
@@ -158,7 +167,9 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
 
     ``params``: name -> value (SI) overriding parameter defaults; ``initial``: state
     name -> value (SI) overriding start values.  ``options`` go to IDAS
-    (defaults in :data:`DEFAULTS`: reltol 1e-6, abstol 1e-8, csparse).
+    (defaults in :data:`DEFAULTS`: reltol 1e-6, abstol 1e-8, csparse; ``abstolv``, one
+    absolute tolerance per state in ``model.state_names`` order, replaces ``abstol``; both
+    apply to the states divided by their nominal values).
     ``progress``: show a tqdm bar on stderr (default: only on a terminal, for models
     of more than 50 states).  ``codegen``: integrate compiled C code of the DAE and its
     Jacobian (:mod:`ltdmodel.codegen`; True, False, a dict of its options, or None:

@@ -52,6 +52,24 @@ def test_two_mass_impact_matches_analytic():
     assert v2 == pytest.approx(v0, rel=1e-3)
 
 
+def test_per_state_absolute_tolerance_is_passed_to_idas():
+    """IDAS's vector option abstolv (one tolerance per scaled state) works as a list: equal
+    entries reproduce the scalar abstol step for step, looser ones take fewer steps, and a
+    wrong length is an error naming the model and both counts."""
+    model = ltd.compile(two_masses())
+    t = np.linspace(0, 0.2, 201)
+    scalar = ltd.simulate(model, t, reltol=1e-10, abstol=1e-12)
+    vector = ltd.simulate(model, t, reltol=1e-10, abstolv=[1e-12] * model.nx)
+    assert vector.stats["nsteps"] == scalar.stats["nsteps"]
+    np.testing.assert_array_equal(vector["spring.f"], scalar["spring.f"])
+    loose = ltd.simulate(model, t, reltol=1e-10, abstolv=np.full(model.nx, 1e-4))
+    assert loose.stats["nsteps"] < scalar.stats["nsteps"]
+    with pytest.raises(ltd.ModelError) as err:
+        ltd.simulate(model, t, abstolv=[1e-6])
+    assert str(err.value) == (f"simulate(): abstolv needs one tolerance per state and "
+                              f"algebraic variable of model 'sim' ({model.nx}), got 1")
+
+
 def test_connection_equalities_do_not_reach_idas():
     model = ltd.compile(two_masses())
     assert model.nz == 0
