@@ -75,11 +75,13 @@ BRAKE_KEYS = {
 COUPLING_KEYS = {
     "gap_mm": ("gap", 1e-3),
     "stick_damping_kN_s_per_m": ("stick_damping", 1e3),
+    "stick_velocity_mm_per_s": ("stick_velocity", 1e-3),
 }
 TOP_KEYS = {"name", "description", "gear", "initial_speed_kmh", "brake", "couplings",
             "vehicles", "tail"}
 VEHICLE_KEYS = {"type", "role", "count"}
-_UNITS = ("kmh", "kPa_per_s", "kN_s_per_m", "m_per_s", "kPa", "mm", "ms", "s", "m", "km",
+_UNITS = ("kmh", "kPa_per_s", "kN_s_per_m", "mm_per_s", "m_per_s", "kPa", "mm", "ms", "s", "m",
+          "km",
           "Pa", "bar", "mps", "h", "min", "kN", "N", "t", "kg")
 
 

@@ -94,8 +94,9 @@ class FrictionGear(Compliant):
     force_width: how closely F holds to a bound (N);
     velocity_width: rounding of the stroke rate's sign and modulus (m/s);
     stick_damping: viscous damping of the stuck gear (N s/m), saturating at
-    ``stick_damping * velocity_width * 10`` so that it only damps the small elastic
+    ``stick_damping * stick_velocity`` so that it only damps the small elastic
     oscillations of a stuck gear (micro-slip), never the friction work of a stroke;
+    stick_velocity: that saturation velocity (m/s; default None: ``10 * velocity_width``);
     tables: how the characteristic tables are rounded at their corners: "softplus"
     (default, ``smooth_interp``, C-infinity, one exp/log1p pair per corner) or "box"
     (``box_interp``, the table averaged over ``+-BOX_FACTOR * stroke_width``: C1, within
@@ -106,7 +107,7 @@ class FrictionGear(Compliant):
 
     def __init__(self, name, *, transition_stiffness, travel, solid_stiffness, gap=0.0,
                  stroke_width=5e-4, force_width=2e3, velocity_width=1e-3, stick_damping=0.0,
-                 s_rel0=0.0, force_scale=1e6, tables="softplus"):
+                 stick_velocity=None, s_rel0=0.0, force_scale=1e6, tables="softplus"):
         super().__init__(name, s_rel0)
         if tables not in TABLES:
             raise ModelError(f"{type(self).__name__} '{name}': tables must be one of "
@@ -133,6 +134,13 @@ class FrictionGear(Compliant):
                              "smoothing of the stroke rate's sign", lower=1e-12)
         c_st = self.parameter("stick_damping", stick_damping, "N*s/m",
                               "damping of the stuck gear", lower=0.0)
+        if stick_velocity is None:
+            v_d = 10 * w_v
+        else:
+            self.check(value_of(stick_velocity) > 0, "stick_velocity",
+                       f"must be positive, got {value_of(stick_velocity)} m/s")
+            v_d = self.parameter("stick_velocity", stick_velocity, "m/s",
+                                 "saturation velocity of the stick damping", lower=1e-9)
         self.smoothing = {"stroke": w_s, "force": w_f, "velocity": w_v}
 
         s, v = gap_stroke(self.s_rel, self.v_rel, gap, w_s)
@@ -141,7 +149,6 @@ class FrictionGear(Compliant):
                        nominal=force_scale)
         self.equation(der(F) == envelope_rate(F, v, upper, lower, k, w_f, w_v))
         stop = rigid_stop_force(s, travel, k_solid, w_s)
-        v_d = 10 * w_v
         damping = c_st * v_d * ca.tanh(v / v_d)
         self.equation(self.f == F + stop + damping)
         self.output("stroke", s, "m", "gear stroke (elongation minus slack), signed")

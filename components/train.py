@@ -25,7 +25,8 @@ component (sensitivities w.r.t. ``h1`` mean all couplings together):
 * cylinders and shoes: ``apply_time_constant``, ``release_time_constant`` (s),
   ``friction_k``, ``friction_a`` (km/h), ``friction_b``, ``brake_scale``,
   ``brake_speed_width`` (m/s);
-* couplings: ``gap`` (m), ``stick_damping`` (N s/m), the smoothing widths
+* couplings: ``gap`` (m), ``stick_damping`` (N s/m) and its saturation velocity
+  ``stick_velocity`` (m/s), the smoothing widths
   ``stroke_width`` (m), ``force_width`` (N), ``velocity_width`` (m/s) and, for the
   wedge model, ``theta`` (rad), ``h1``, ``h2``, ``h3`` (s/m);
 * locomotives: ``effort0`` and the command schedule ``effort_t{i}`` (s), ``effort{i}``
@@ -69,6 +70,7 @@ DEFAULTS = {
     "brake_scale": 1.0,
     "brake_speed_width": 1e-4,
     "stick_damping": 0.0,
+    "stick_velocity": 0.01,  # m/s: 10 velocity_width, the gears' own default
     "stroke_width": 5e-4,
     "force_width": 2e3,
     "velocity_width": 1e-3,
@@ -201,6 +203,7 @@ class Train(Component):
         par("brake_speed_width", "m/s", "speed below which brake forces fade", lower=1e-9)
         par("gap", "m", "coupler slack per coupling (Table 2: 10 mm)", lower=0.0)
         par("stick_damping", "N*s/m", "damping of stuck gears (micro-slip)", lower=0.0)
+        par("stick_velocity", "m/s", "saturation velocity of the stick damping", lower=1e-9)
         par("stroke_width", "m", "gear smoothing of corners", lower=1e-9)
         par("force_width", "N", "gear smoothing of the bounds", lower=1e-9)
         par("velocity_width", "m/s", "gear smoothing of the stroke rate", lower=1e-12)
@@ -241,8 +244,8 @@ class Train(Component):
         table = (brake.cylinder_reduction, brake.cylinder_pressure)
         level = self.track.level_tangent
 
-        gear_kw = {k: P[k] for k in ("gap", "stick_damping", "stroke_width", "force_width",
-                                     "velocity_width")}
+        gear_kw = {k: P[k] for k in ("gap", "stick_damping", "stick_velocity", "stroke_width",
+                                     "force_width", "velocity_width")}
         if "h1" in P:
             gear_kw.update({k: P[k] for k in ("theta", "h1", "h2", "h3")})
         gear_kw.update(gear_options or {})

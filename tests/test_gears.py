@@ -310,3 +310,25 @@ def test_step_counts_envelope_vs_tanh_law(mt2, P1, pytestconfig, capsys):
     for label, steps, amp in rows:
         show(pytestconfig, capsys, f"\n  +-{P1 / KN:.0f} kN at 2 Hz, {label}: {steps} IDAS "
              f"steps, stroke amplitude {amp:.4f} mm")
+
+
+def test_stick_damping_saturates_at_stick_velocity(mt2):
+    """The stuck-gear damper c tanh-saturates at c * stick_velocity: driven at 0.2 m/s of
+    compression, f - F (no solid contact yet) is c v_d tanh(v / v_d), with v_d the default
+    10 velocity_width or the parameter, changed without a rebuild; v_d <= 0 is an error."""
+    c = 3e6
+    model = bench(WedgeSpringGear.from_data("gear", mt2, gap=0.0, stick_damping=c,
+                                            stick_velocity=0.01), lambda t: -0.2)
+    default = bench(WedgeSpringGear.from_data("gear", mt2, gap=0.0, stick_damping=c),
+                    lambda t: -0.2)
+    t = np.linspace(0, 0.02, 21)
+    for m, vd in ((default, 0.01), (model, 0.01), (model, 0.04)):
+        res = ltd.simulate(m, t, params={"gear.stick_velocity": vd} if m is model else None)
+        v = res["gear.stroke_rate"][-1]
+        assert v == pytest.approx(-0.2, rel=1e-6)  # signed: compression
+        assert res["gear.f"][-1] - res["gear.F"][-1] == pytest.approx(
+            c * vd * np.tanh(v / vd), rel=1e-6)
+    with pytest.raises(ModelError) as err:
+        WedgeSpringGear.from_data("g", mt2, stick_velocity=0.0)
+    assert str(err.value) == ("WedgeSpringGear 'g': parameter 'stick_velocity' must be "
+                              "positive, got 0.0 m/s")
