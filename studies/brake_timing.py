@@ -29,9 +29,11 @@ from ltdmodel.study import Study, save_figure
 LAGS = ("slave_lag", "tail_lag")
 BOUNDS = (0.0, 10.0)  # s, both lags: radio and device delays a driver can choose
 SHARPNESS = 300.0  # KS error bound: docs/optimisation.md
-#: the objective and its forward-sensitivity gradient (docs/optimisation.md)
-GRADIENT_TOLERANCES = {"reltol": 1e-5, "abstol": 1e-7}
-MAX_ITER = 40
+#: the objective and its forward-sensitivity gradient, the IPOPT iteration limit and the
+#: check grid: the settings of the verified 212-vehicle run (docs/optimisation.md, 72 min)
+GRADIENT_TOLERANCES = {"reltol": 1e-4, "abstol": 1e-6}
+MAX_ITER = 12
+GRID = 4
 
 
 def evaluate(train, model, values, t_end, tolerances):
@@ -180,8 +182,10 @@ def add_arguments(p):
                         "(fraction, default 0.05)")
     p.add_argument("--wagons", type=int, default=None,
                    help="number of wagons (default 210, split behind two locomotives)")
-    p.add_argument("--grid", type=int, default=6, help="points per lag of the check grid")
-    p.add_argument("--max-iter", type=int, default=MAX_ITER, help="IPOPT iteration limit")
+    p.add_argument("--grid", type=int, default=GRID,
+                   help=f"points per lag of the check grid (default {GRID})")
+    p.add_argument("--max-iter", type=int, default=MAX_ITER,
+                   help=f"IPOPT iteration limit (default {MAX_ITER})")
     p.add_argument("--gradient-reltol", type=float, default=GRADIENT_TOLERANCES["reltol"],
                    help="IDAS reltol of the runs with sensitivities (abstol: 1/100 of it)")
 
