@@ -100,8 +100,8 @@ def scipy_run(model, params=None, t_end=100.0):
 
 
 def light_train_check(wagons=60):
-    """The widened smoothing on a light train: ``wagons`` C80 behind one HXD1, where the
-    peak force is a slack impact of a few hundred kN rather than a 1.5 MN run-in."""
+    """The widened smoothing on a light train: ``wagons`` C80 behind one HXD1, whose peak
+    force is a few hundred kN rather than a 1.5 MN run-in."""
     lines = ["", f"light train, wedge, {wagons} wagons behind one HXD1 (study settings, then "
              "the experiment's):"]
     for name, setup in (("study", {"tables": "softplus", "params": {},
