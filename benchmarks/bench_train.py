@@ -47,8 +47,10 @@ def locomotives_for(wagons):
     return max(2, int(round(wagons / 105)))
 
 
+#: the full-braking study's settings
+STUDY = {"tables": "softplus", "params": {}, "tolerances": TOLERANCES}
 #: what the runs use: the study's settings, or the experiment's (``--wide-smoothing``)
-SETUP = {"tables": "softplus", "params": {}, "tolerances": TOLERANCES}
+SETUP = dict(STUDY)
 #: ``--wide-smoothing``: box tables in C, gear smoothing 20 kN (1 % of the MT-2's 2 MN) and
 #: 2 mm (2.5 % of its 83 mm travel) instead of 2 kN / 0.5 mm, reltol 3e-4
 WIDE = {"tables": "box", "params": {"force_width": 2e4, "stroke_width": 2e-3},
@@ -104,8 +106,7 @@ def light_train_check(wagons=60):
     force is a few hundred kN rather than a 1.5 MN run-in."""
     lines = ["", f"light train, wedge, {wagons} wagons behind one HXD1 (study settings, then "
              "the experiment's):"]
-    for name, setup in (("study", {"tables": "softplus", "params": {},
-                                   "tolerances": TOLERANCES}), ("wide", WIDE)):
+    for name, setup in (("study", STUDY), ("wide", WIDE)):
         train = build_train("wedge", wagons, locomotives=1, tables=setup["tables"],
                             params=setup["params"])
         model = ltd.compile(train)
@@ -156,13 +157,12 @@ def main(argv=None):
              f"{'wall s':>9s}"
              f"{'steps':>8s}{'dist m':>9s}{'time s':>8s}{'Fmax kN':>9s}{'wagon':>7s}"]
     print("\n".join(lines), flush=True)
-    base, walls, scipy_ratio, per_step = {}, {}, {}, {}
+    walls, scipy_ratio, per_step = {}, {}, {}
     for wagons in args.sizes:
         for gear in ("wedge", "lookup"):
             cgs = (True,) if wide else (False, True) if wagons in args.codegen else (False,)
             for cg in cgs:
                 train, model, res, ct, a = idas_run(gear, wagons, codegen=cg)
-                base.setdefault(gear, res.wall_time)
                 if cg == wide:
                     walls[gear, wagons] = res.wall_time
                     per_step[gear, wagons] = res.wall_time / res.stats["nsteps"] / model.nx

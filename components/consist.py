@@ -81,8 +81,7 @@ TOP_KEYS = {"name", "description", "gear", "initial_speed_kmh", "brake", "coupli
             "vehicles", "tail"}
 VEHICLE_KEYS = {"type", "role", "count"}
 _UNITS = ("kmh", "kPa_per_s", "kN_s_per_m", "mm_per_s", "m_per_s", "kPa", "mm", "ms", "s", "m",
-          "km",
-          "Pa", "bar", "mps", "h", "min", "kN", "N", "t", "kg")
+          "km", "Pa", "bar", "mps", "h", "min", "kN", "N", "t", "kg")
 
 
 @dataclass

@@ -36,10 +36,6 @@ from .coupler_gap import gap_stroke
 from .rigid_stop import rigid_stop_force
 
 
-def _softplus_table(x, xs, ys, width, corners=None):
-    return smooth_interp(x, xs, ys, width, corners)
-
-
 def _box_table(x, xs, ys, width, corners=None):
     return box_interp(x, xs, ys, BOX_FACTOR * width)
 
@@ -51,7 +47,7 @@ def _box_table(x, xs, ys, width, corners=None):
 BOX_FACTOR = 2.0
 
 #: the corner rounding of the characteristic tables, by name (FrictionGear ``tables``)
-TABLES = {"softplus": _softplus_table, "box": _box_table}
+TABLES = {"softplus": smooth_interp, "box": _box_table}
 
 
 def envelope_rate(F, v, upper, lower, k, force_width, velocity_width):

@@ -70,7 +70,7 @@ DEFAULTS = {
     "brake_scale": 1.0,
     "brake_speed_width": 1e-4,
     "stick_damping": 0.0,
-    "stick_velocity": 0.01,  # m/s: 10 velocity_width, the gears' own default
+    "stick_velocity": 0.01,  # m/s: the gears' default 10 velocity_width, here independent of it
     "stroke_width": 5e-4,
     "force_width": 2e3,
     "velocity_width": 1e-3,

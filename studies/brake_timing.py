@@ -31,7 +31,7 @@ BOUNDS = (0.0, 10.0)  # s, both lags: radio and device delays a driver can choos
 SHARPNESS = 300.0  # KS error bound: docs/optimisation.md
 #: the objective and its forward-sensitivity gradient, the IPOPT iteration limit and the
 #: check grid: the settings of the verified 212-vehicle run (docs/optimisation.md, 72 min)
-GRADIENT_TOLERANCES = {"reltol": 1e-4, "abstol": 1e-6}
+GRADIENT_RELTOL = 1e-4
 MAX_ITER = 12
 GRID = 4
 
@@ -138,8 +138,13 @@ def check_grid(train, model, t_end, tolerances, grid_n):
     return grid, G, D
 
 
-def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6, max_iter=MAX_ITER,
-             gradient_tolerances=None):
+def gradient_tolerances(reltol=GRADIENT_RELTOL):
+    """IDAS tolerances of the runs with sensitivities: abstol is 1/100 of reltol."""
+    return {"reltol": reltol, "abstol": reltol / 100}
+
+
+def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=GRID, max_iter=MAX_ITER,
+             gradient_opts=None):
     """The grid, IPOPT from its best feasible point, a plain re-run.  Returns a dict."""
     a0, _ = baseline
     d0 = a0["braking_distance_m"]
@@ -155,7 +160,7 @@ def optimise(train, model, baseline, margin, t_end, tolerances, grid_n=6, max_it
 
     names = train.coupling_force_names()
     scale = grid_best * 1e3  # the KS scale at the level of the optimum (its error bound)
-    f = Objective(model, names, scale, t_end, dict(gradient_tolerances or GRADIENT_TOLERANCES))
+    f = Objective(model, names, scale, t_end, gradient_opts or gradient_tolerances())
     lags = ca.MX.sym("x", 2)
     ks, dist = f(lags)
     nlp = {"x": lags, "f": ks / scale, "g": dist}
@@ -186,7 +191,7 @@ def add_arguments(p):
                    help=f"points per lag of the check grid (default {GRID})")
     p.add_argument("--max-iter", type=int, default=MAX_ITER,
                    help=f"IPOPT iteration limit (default {MAX_ITER})")
-    p.add_argument("--gradient-reltol", type=float, default=GRADIENT_TOLERANCES["reltol"],
+    p.add_argument("--gradient-reltol", type=float, default=GRADIENT_RELTOL,
                    help="IDAS reltol of the runs with sensitivities (abstol: 1/100 of it)")
 
 
@@ -206,10 +211,9 @@ def run(args):
     model = ltd.compile(train)
     base_vals = [float(model.parameter_vector()[model.parameter_index(n)]) for n in LAGS]
     base = evaluate(train, model, {}, T_END, TOLERANCES)
-    rtol = getattr(args, "gradient_reltol", GRADIENT_TOLERANCES["reltol"])
-    gradient_tolerances = {"reltol": rtol, "abstol": rtol / 100}
+    grad_tol = gradient_tolerances(getattr(args, "gradient_reltol", GRADIENT_RELTOL))
     r = optimise(train, model, base, args.margin, T_END, TOLERANCES, args.grid,
-                 getattr(args, "max_iter", MAX_ITER), gradient_tolerances)
+                 getattr(args, "max_iter", MAX_ITER), grad_tol)
     a0, a1 = base[0], r["optimum"]
     d_limit = r["distance_limit_m"]
     out = {
@@ -217,7 +221,7 @@ def run(args):
         "optimum": _summary(r["lags"], a1),
         "iterations": r["iterations"],
         "ipopt_start": {"slave_lag_s": r["start"][0], "tail_lag_s": r["start"][1]},
-        "gradient_tolerances": gradient_tolerances,
+        "gradient_tolerances": grad_tol,
         "simulations_with_gradient": r["evaluations"],
         "ipopt_status": r["status"],
         "grid_best_kN": r["grid_best_kN"],
