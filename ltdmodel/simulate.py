@@ -6,11 +6,20 @@ initial values are checked here: unknown names, values given for quantities the
 states already determine, and non-finite residuals are reported by name before
 IDAS starts.  On failure, the run is repeated interval by interval to find the last
 output time reached and the state there.
+
+The trajectory does not depend on the output grid.  IDAS interpolates its output
+times; only its first step size comes from them (0.001 of the first output interval
+by default), and in a stick-slip train that is enough to change the trajectory.  So the
+first step is fixed here at :data:`STEP0_FRACTION` of the time span unless ``step0`` is
+given.  The progress bar follows the one integration from a watcher thread (IDAS
+releases the GIL) instead of restarting IDAS in pieces, so a run on a terminal gives the
+same numbers as one in a script.
 """
 
 import hashlib
 import os
 import sys
+import threading
 import time as _time
 
 import casadi as ca
@@ -25,6 +34,11 @@ DEFAULTS = {
     "max_num_steps": 100_000,
     "linear_solver": "csparse",
 }
+
+#: IDAS's first step as a fraction of the time span ``t[-1] - t[0]`` (option ``step0``
+#: overrides it): 1e-4 s for the 100 s brake, what IDAS chose by itself on that study's
+#: 0.1 s grid, so the documented results are those of this rule
+STEP0_FRACTION = 1e-6
 
 _HINTS = {
     "IDA_TOO_MUCH_WORK": "raise max_num_steps, or look for an undamped stiff oscillation "
@@ -61,6 +75,11 @@ def _opts(model, options):
     return opts
 
 
+def _with_first_step(options, t):
+    """``options`` with IDAS's first step ``step0`` set from the time span, if not given."""
+    return {"step0": STEP0_FRACTION * float(t[-1] - t[0]), **(options or {})}
+
+
 def _use_codegen(model, codegen):
     """Resolve ``codegen`` (None, bool or a dict of :func:`ltdmodel.codegen.dae_function`
     options) to the options of the compiled DAE, or None for the SX virtual machine.
@@ -93,9 +112,9 @@ def dae_for(model, codegen=None):
 
 def integrator(model, t, codegen=None, **options):
     """The cached CasADi IDAS integrator of ``model`` on the output grid ``t``
-    (``codegen``: see :func:`dae_for`)."""
+    (``codegen``: see :func:`dae_for`; first step: see the module docstring)."""
     t = np.asarray(t, dtype=float)
-    opts = _opts(model, options)
+    opts = _opts(model, _with_first_step(options, t))
     cg = _use_codegen(model, codegen)
     key = ("idas", _grid_key(t), tuple(sorted(opts.items())),
            None if cg is None else tuple(sorted(cg.items())))
@@ -110,8 +129,7 @@ def integrator(model, t, codegen=None, **options):
 def segment_integrator(model, n, **options):
     """IDAS on a time-scaled copy of the DAE: integrates from ``t_a`` over ``h`` seconds
     with ``n`` equal output intervals; ``t_a`` and ``h`` are extra trailing parameters.
-    Used for progress reporting and failure diagnosis without building one integrator
-    per segment."""
+    Used for failure diagnosis without building one integrator per interval."""
     opts = _opts(model, options)
     key = ("segment", n, tuple(sorted(opts.items())))
 
@@ -174,7 +192,9 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
     of more than 50 states).  ``codegen``: integrate compiled C code of the DAE and its
     Jacobian (:mod:`ltdmodel.codegen`; True, False, a dict of its options, or None:
     the environment variable ``LTDMODEL_CODEGEN=1``; falls back to the SX virtual
-    machine when no compiler is available; not used with the progress bar).
+    machine when no compiler is available).  ``step0``: IDAS's first step (s; default
+    ``STEP0_FRACTION`` of the time span, so that the output grid does not change the
+    trajectory).
     Returns a :class:`~ltdmodel.result.Result`.
     """
     t = np.asarray(t, dtype=float).ravel()
@@ -189,28 +209,20 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
 
     if progress is None:
         progress = sys.stderr.isatty() and model.nx > 50
-    uniform = np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9, atol=0)
-    n_chunks = 20 if (progress and uniform and t.size > 20) else 1
 
+    options = _with_first_step(options, t)
     tb = _time.perf_counter()
-    if n_chunks == 1:
-        F = integrator(model, t, codegen=codegen, **options)
-    else:
-        per = int(np.ceil((t.size - 1) / n_chunks))
-        segment_integrator(model, per, **options)
+    F = integrator(model, t, codegen=codegen, **options)
     build_time = _time.perf_counter() - tb
 
     tw = _time.perf_counter()
-    stats = {}
+    args = {"x0": xs0, "z0": z0, "p": p}
     try:
-        if n_chunks == 1:
-            out = F(x0=xs0, z0=z0, p=p)
-            X, Z = np.asarray(out["xf"]), np.asarray(out["zf"])
-            stats = _stats(F)
-        else:
-            X, Z, stats = _run_chunks(model, t, xs0, z0, p, per, options)
+        out = _run_watched(F, args, t, model.name) if progress else F(**args)
     except RuntimeError as err:
         raise _failure(model, t, xs0, z0, p, options, err) from None
+    X, Z = np.asarray(out["xf"]), np.asarray(out["zf"])
+    stats = _stats(F)
     wall = _time.perf_counter() - tw
     X = X * nom[:, None]
     res = Result(model, t, X, Z, p, stats=stats, wall_time=wall, build_time=build_time,
@@ -231,29 +243,38 @@ def _stats(F):
     return {k: int(s[k]) for k in keys if k in s}
 
 
-def _run_chunks(model, t, xs0, z0, p, per, options):
+def _run_watched(F, args, t, name):
+    """``F(**args)`` in a worker thread while a tqdm bar follows IDAS's current time.
+
+    The integrator's statistics (``tcur``) are updated at every output time and can be
+    read while it runs; the run itself is the same single call as without the bar."""
     from tqdm import tqdm
 
-    n = t.size - 1
-    X = np.empty((model.nx, t.size))
-    Z = np.empty((model.nz, t.size))
-    X[:, 0], Z[:, 0] = xs0, z0
-    stats = {}
-    dt = t[1] - t[0]
-    i = 0
-    with tqdm(total=n, desc=model.name, file=sys.stderr, leave=False,
-              unit="output") as bar:
-        while i < n:
-            k = min(per, n - i)
-            F = segment_integrator(model, k, **options)
-            out = F(x0=X[:, i], z0=Z[:, i], p=np.concatenate([p, [t[i], k * dt]]))
-            X[:, i + 1:i + k + 1] = np.asarray(out["xf"])[:, 1:]
-            Z[:, i + 1:i + k + 1] = np.asarray(out["zf"])[:, 1:]
-            for key, val in _stats(F).items():
-                stats[key] = stats.get(key, 0) + val
-            i += k
-            bar.update(k)
-    return X, Z, stats
+    box = {}
+
+    def work():
+        try:
+            box["out"] = F(**args)
+        except BaseException as err:  # re-raised in the caller's thread
+            box["err"] = err
+
+    worker = threading.Thread(target=work, name=f"{name}-idas", daemon=True)
+    t0, span = float(t[0]), float(t[-1] - t[0])
+    with tqdm(total=round(span, 3), desc=name, file=sys.stderr, leave=False,
+              unit="s", bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]"
+              ) as bar:
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.2)
+            try:
+                now = float(F.stats().get("tcur", t0)) - t0
+            except RuntimeError:
+                continue
+            bar.n = max(0.0, min(now, span))  # the first poll may see the last run's time
+            bar.refresh()
+    if "err" in box:
+        raise box["err"]
+    return box["out"]
 
 
 def _failure(model, t, xs0, z0, p, options, err):

@@ -34,12 +34,15 @@ SHARPNESS = 300.0  # KS error bound: docs/optimisation.md
 GRADIENT_RELTOL = 1e-4
 MAX_ITER = 12
 GRID = 4
+#: s, output grid of the plain runs that check the optimum (the verified run's; it samples
+#: spikes of a few tens of ms coarsely, which the KS objective does not: docs/optimisation.md)
+DT = 0.1
 
 
 def evaluate(train, model, values, t_end, tolerances):
     """Plain run at ``values``: (true max |force| N, its wagon, distance m, profile N)."""
     import ltdmodel as ltd
-    from studies.full_braking import DT, analyse
+    from studies.full_braking import analyse
 
     t = np.linspace(0.0, t_end, int(round(t_end / DT)) + 1)
     res = ltd.simulate(model, t, params=values, progress=False, **tolerances)

@@ -11,7 +11,7 @@ e.g. ``--wagons 840 --locomotives 8`` is four 1+1 trains coupled.
 Definitions (docs/validation.md):
 
 * stopped: head speed below ``STOP_SPEED`` = 0.01 m/s (a smooth model never reaches 0);
-  the stop time is interpolated on the 0.1 s output grid; braking time and distance
+  the stop time is interpolated on the 10 ms output grid; braking time and distance
   are counted from the brake command;
 * maximum coupler force: the largest |force| of any coupling, buff or draft, up to the
   stop; ``max_force_vehicle`` is the 1-based position from the head of the vehicle
@@ -34,12 +34,18 @@ from ltdmodel.study import Study, save_figure
 
 STOP_SPEED = 0.01  # m/s
 T_END = 100.0  # s
-DT = 0.1  # s, output grid
+#: s, output grid.  It only samples the trajectory (IDAS interpolates; the first step is
+#: fixed below), but the run-in's force spikes last tens of milliseconds: sampled every
+#: 0.1 s the wedge's maximum is the middle-rear 1,588 kN and misses a front-half spike
+#: that reaches 1,604 kN on a 10 ms grid and 1,614 kN on a 5 ms one (docs/validation.md)
+DT = 0.01
 #: accuracy the outputs need (docs/validation.md): reltol 1e-4 and abstol 1e-5 on the
 #: scaled states (0.01 mm/s, 0.01 mm of stroke, 10 N of gear force, 1 Pa).  With the
-#: calibrated brake the run-in is an impact and 1e-3 / 1e-4 put the maximum force on the
-#: wrong one of two nearly equal peaks; 1e-4 / 1e-5 agrees with 1e-5 / 1e-6
-TOLERANCES = {"reltol": 1e-4, "abstol": 1e-5}
+#: calibrated brake the run-in is an impact and 1e-3 / 1e-4 moved the maximum force by 4 %;
+#: 1e-4 / 1e-5 agrees with 1e-5 / 1e-6 within 1 kN.  step0: IDAS's
+#: first step (s), the one it took by itself on the former 0.1 s grid, so that the
+#: trajectory is the validated one on any output grid
+TOLERANCES = {"reltol": 1e-4, "abstol": 1e-5, "step0": 1e-4}
 
 PAPER = {  # Lei et al. 2019, Table 3
     "experiment": {"braking_distance_m": 1083, "braking_time_s": 72.4,

@@ -246,12 +246,26 @@ def test_result_exports(tmp_path):
     assert res.stats["nsteps"] > 0 and res.wall_time > 0
 
 
-def test_progress_chunks_agree_with_single_run():
+def test_progress_bar_does_not_change_the_run():
     model = ltd.compile(two_masses())
     t = np.linspace(0, 0.1, 401)
     a = ltd.simulate(model, t, **TIGHT)
     b = ltd.simulate(model, t, progress=True, **TIGHT)
-    np.testing.assert_allclose(a["spring.f"], b["spring.f"], atol=1e-3)
+    np.testing.assert_array_equal(a["spring.f"], b["spring.f"])
+    assert a.stats == b.stats
+
+
+def test_trajectory_does_not_depend_on_the_output_grid():
+    # IDAS would take 0.001 of the first output interval as its first step; simulate fixes
+    # it from the time span, so a finer grid only samples the same trajectory
+    model = ltd.compile(two_masses())
+    coarse = ltd.simulate(model, np.linspace(0, 0.1, 101), reltol=1e-6, abstol=1e-8)
+    fine = ltd.simulate(model, np.linspace(0, 0.1, 1001), reltol=1e-6, abstol=1e-8)
+    # same steps; the values agree to rounding (with IDAS's own first steps, 1e-6 and
+    # 1e-7 s, they differ by 0.04 N and take 85 and 90 steps)
+    np.testing.assert_allclose(coarse["spring.f"], fine["spring.f"][::10], rtol=0, atol=1e-6)
+    assert coarse.stats["nsteps"] == fine.stats["nsteps"]
+    assert coarse.options["step0"] == pytest.approx(1e-7)
 
 
 def test_thousand_mass_chain_compiles_quickly():
