@@ -27,7 +27,7 @@ from components.track import Track
 from components.train import Train
 from ltdmodel.study import Study, save_figure
 
-from .full_braking import TOLERANCES, consist_path, series
+from .full_braking import DT, TOLERANCES, consist_path, series
 
 GRADE = -10.0  # per mille
 SPEED_KMH = 70.0
@@ -53,7 +53,7 @@ def add_arguments(p):
 def run(args):
     train = build(args.gear)
     model = ltd.compile(train)
-    t = np.linspace(0.0, T_END, int(T_END * 10) + 1)
+    t = np.linspace(0.0, T_END, int(round(T_END / DT)) + 1)  # full-braking's sampling
     res = ltd.simulate(model, t, **TOLERANCES)
     k = train.wagon_number.index(WAGON)  # 0-based vehicle index
     names = train.coupling_force_names()
