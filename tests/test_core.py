@@ -205,11 +205,13 @@ def test_nan_at_start_is_reported_before_integration():
         ltd.simulate(ltd.compile(sys), [0, 1])
 
 
-def test_solver_failure_raises_simulation_error(capfd):
+@pytest.mark.parametrize("progress", [False, True])
+def test_solver_failure_raises_simulation_error(capfd, progress):
+    # with the progress bar the integration runs in a worker thread: same error, same report
     model = ltd.compile(two_masses())
     t = np.linspace(0, 0.1, 3)
     with pytest.raises(ltd.SimulationError) as err:
-        ltd.simulate(model, t, max_num_steps=3)
+        ltd.simulate(model, t, max_num_steps=3, progress=progress)
     e = err.value
     assert e.solver_message == "IDA_TOO_MUCH_WORK"
     assert "max_num_steps" in e.hint and "max_num_steps" in str(e)
