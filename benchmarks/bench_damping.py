@@ -21,13 +21,19 @@ from pathlib import Path
 import numpy as np
 
 import ltdmodel as ltd
-from studies.full_braking import TOLERANCES, analyse, build_train
+from components.consist import load_consist
+from studies.full_braking import TOLERANCES, analyse, build_train, consist_path
 from studies.shunting_impact import run_speeds
 
 OUT = Path(__file__).parent / "results" / "bench_damping.txt"
 
-#: the consist's gear settings (studies/consists/shuohuang_1p1.toml)
-CONSIST = {"stick_damping": 3e6, "stick_velocity": 0.01}
+#: the consist's stick damping (studies/consists/shuohuang_1p1.toml), given to the impact's
+#: gear so that it is the train's gear
+CONSIST = {k: v for k, v in load_consist(consist_path()).params.items()
+           if k in ("stick_damping", "stick_velocity")}
+#: the 0.1 s output grid of bench_train.py, so that the rows compare with its tables (the
+#: trajectory does not depend on it; the maximum force is sampled on it)
+GRID = np.linspace(0, 100, 1001)
 
 #: (label, train-wide parameters); every lever is a parameter, so nothing is rebuilt
 LEVERS = [
@@ -40,9 +46,8 @@ LEVERS = [
 
 
 def train_run(model, train, params):
-    t = np.linspace(0, 100, 1001)
     tw = time.perf_counter()
-    res = ltd.simulate(model, t, params=params, progress=False, **TOLERANCES)
+    res = ltd.simulate(model, GRID, params=params, progress=False, **TOLERANCES)
     wall = time.perf_counter() - tw
     return res.stats["nsteps"], wall, analyse(train, res)
 
@@ -64,7 +69,7 @@ def main(argv=None):
     bare = impact({})
     lines = [
         "bench_damping: levers on the step count against the gears' tested behaviour "
-        f"(wedge; tolerances {TOLERANCES}; SX VM)",
+        f"(wedge; tolerances {TOLERANCES}; SX VM; forces sampled every 0.1 s)",
         f"shunting impact of the bare gear (component tests, no stick damping): 4 km/h "
         f"{bare[0][0]:.0f} kN, absorption {bare[0][1]:.3f}; 8 km/h {bare[1][0]:.0f} kN, "
         f"absorption {bare[1][1]:.3f}",
