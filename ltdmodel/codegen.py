@@ -138,14 +138,26 @@ def dae_function(dae, *, compiler="gcc", flags=FLAGS, chunk=CHUNK, directory=Non
     lib)`` with ``daeF`` and ``jacF`` in the library, or ``None`` if ``compiler``
     is not found or fails (the caller falls back to the SX virtual machine).
     """
-    f, _ = _build(_key(dae, compiler, flags, chunk), lambda: _functions(dae, chunk), compiler,
-                  flags, directory)
+    f, _ = _build(_key(dae, compiler, flags, chunk),
+                  lambda tmp: (_functions(dae, chunk), [], ["-lm"]), compiler, flags, directory)
     return f
 
 
+class CompileFailed(RuntimeError):
+    """The C compiler failed (the message says how: its exit code and first line)."""
+
+
+def _failure(compiler, proc):
+    err = (proc.stderr or proc.stdout or "").strip().splitlines()
+    return f"{compiler} failed (exit {proc.returncode}): " + (err[0][:200] if err else
+                                                             "no output")
+
+
 def _build(key, functions, compiler, flags, directory):
-    """Compile ``functions()`` (Functions to generate) into ``ltd_<key>.so`` unless it is
-    cached; returns (external 'dae' Function or None, what happened)."""
+    """Compile ``functions(tmp)`` into ``ltd_<key>.so`` unless it is cached; returns
+    (external 'dae' Function or None, what happened).  ``functions(tmp)`` returns the
+    Functions to generate, object files to link in and the libraries to link
+    (``tmp``: a scratch directory for those objects)."""
     import time
 
     if not compiler_available(compiler):
@@ -164,22 +176,24 @@ def _build(key, functions, compiler, flags, directory):
     try:
         directory.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=directory) as tmp:
+            fs, objects, libs = functions(tmp)
             cg = ca.CodeGenerator(f"ltd_{key}.c", {"with_header": False})
-            for k, f in enumerate(functions()):
+            for k, f in enumerate(fs):
                 # the oracle's Jacobian sparsity goes into the library, or the integrator
                 # would take an external's as dense (quadratic in the states to build)
                 cg.add(f, k == 0)
             src = cg.generate(tmp + os.sep)
             out = Path(tmp) / lib.name
             stats["compiles"] += 1
-            proc = subprocess.run([compiler, *flags, "-fPIC", "-shared", src, "-o", str(out),
-                                   "-lm"], capture_output=True, text=True)
+            proc = subprocess.run([compiler, *flags, "-fPIC", "-shared", src, *objects,
+                                   "-o", str(out), *libs], capture_output=True, text=True)
             if proc.returncode != 0 or not out.exists():
                 stats["failures"] += 1
-                err = (proc.stderr or proc.stdout or "").strip().splitlines()
-                return None, (f"{compiler} failed (exit {proc.returncode}): "
-                              + (err[0][:200] if err else "no output"))
+                return None, _failure(compiler, proc)
             os.replace(out, lib)  # atomic: concurrent runs never load a partial file
+    except CompileFailed as err:
+        stats["failures"] += 1
+        return None, str(err)
     except (OSError, RuntimeError) as err:
         stats["failures"] += 1
         return None, f"code generation failed: {str(err).splitlines()[-1][:200]}"
@@ -188,14 +202,16 @@ def _build(key, functions, compiler, flags, directory):
     return ca.external("dae", str(lib)), f"compiled {lib} in {time.perf_counter() - tb:.2f} s"
 
 
-def _grouped_functions(model):
+def _grouped_functions(model, kernel=None):
     """dae, daeF and jacF of the grouped model, scaled as :meth:`Model.dae`; jacF from
-    the templates' own Jacobians (ltdmodel.grouping.GroupedDAE.expressions)."""
+    the templates' own Jacobians (ltdmodel.grouping.GroupedDAE.expressions; ``kernel``:
+    see there)."""
     g = model.grouped
     nom = model.state_nominal
     t, x, z, p, u = (ca.MX.sym(n, s) for n, s in
                      zip(_IN, (1, model.nx, model.nz, model.np, 0)))
-    ode, alg, J = g.expressions(x * ca.DM(nom), z, p, t, jacobian=True, x_scale=nom)
+    ode, alg, J = g.expressions(x * ca.DM(nom), z, p, t, jacobian=True, x_scale=nom,
+                                kernel=kernel)
     inv = ca.DM(1.0 / nom)
     ode = ode * inv
     nx = model.nx
@@ -211,17 +227,60 @@ def _grouped_functions(model):
     return dae, daeF, jacF
 
 
-def grouped_dae_function(model, *, compiler="gcc", flags=GROUPED_FLAGS, directory=None):
+def _kernel_functions(model, key, compiler, flags, tmp):
+    """The grouped functions with every template it can write evaluated by a vectorised
+    kernel (:mod:`ltdmodel.kernels`), the kernels compiled into an object file of
+    ``tmp``: returns (Functions, [object file], link libraries)."""
+    from . import kernels
+
+    vec_flags, libs = kernels.vector_flags(compiler)
+    found = {}  # (group name, kind) -> (f, n, C name)
+
+    def record(g, kind, f):
+        try:
+            kernels.body(f, g.n)  # raises Unsupported for calls and unknown operations
+        except kernels.Unsupported:
+            return None
+        found[(g.name, kind)] = (f, g.n, f"ltd{key}_{g.name}_{kind}")
+        return None
+
+    _grouped_functions(model, kernel=record)  # which templates, which Jacobian inputs
+    if not found:
+        return _grouped_functions(model), [], ["-lm"]
+    src = Path(tmp) / "kernels.c"
+    src.write_text(kernels.source(list(found.values())))
+    obj, so = Path(tmp) / "kernels.o", Path(tmp) / "kernels.so"
+    for cmd in ([compiler, *flags, *vec_flags, "-fPIC", "-c", str(src), "-o", str(obj)],
+                [compiler, "-shared", str(obj), "-o", str(so), *libs]):
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise CompileFailed(_failure(compiler, proc))
+    ext = {k: ca.external(name, str(so)) for k, (_, _, name) in found.items()}
+    fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)))
+    return fs, [str(obj)], libs
+
+
+def grouped_dae_function(model, *, compiler="gcc", flags=GROUPED_FLAGS, directory=None,
+                         kernels=True):
     """The compiled grouped DAE of ``model`` for ``casadi.integrator``, cached on disk
-    (:func:`grouped_key`).  Returns (Function or None, reason)."""
+    (:func:`grouped_key`).  ``kernels``: evaluate the templates with the vectorised loops
+    of :mod:`ltdmodel.kernels` (False: CasADi's ``map``).  Returns (Function or None,
+    reason)."""
     if not compiler_available(compiler):
         stats["failures"] += 1
         return None, f"no C compiler '{compiler}' found"
-    return _build(grouped_key(model, compiler, flags), lambda: _grouped_functions(model),
-                  compiler, flags, directory)
+    key = grouped_key(model, compiler, flags, kernels)
+    if kernels:
+        from .kernels import describe
+
+        f, why = _build(key, lambda tmp: _kernel_functions(model, key, compiler, flags, tmp),
+                        compiler, flags, directory)
+        return f, (why + "; " + describe(compiler) if f is not None else why)
+    return _build(key, lambda tmp: (_grouped_functions(model), [], ["-lm"]), compiler, flags,
+                  directory)
 
 
-def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS):
+def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
     """The cache key of the grouped library of ``model`` (cached on the model): a hash of
     the serialised flat residual (whose numerics the grouped kernels reproduce), the
     states' nominal values, the layout version, the compiler, its flags and CasADi's
@@ -231,21 +290,26 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS):
         h = hashlib.sha256()
         h.update(model.residual_function().serialize().encode())
         h.update(model.state_nominal.tobytes())
+        if kernels:
+            from .kernels import vector_flags
+            h.update(repr(("kernels", vector_flags(compiler))).encode())
         h.update(repr(("grouped", LAYOUT, compiler, tuple(flags), ca.__version__)).encode())
         return h.hexdigest()[:24]
 
-    return model.function(("codegen-key", compiler, tuple(flags)), key)
+    return model.function(("codegen-key", compiler, tuple(flags), kernels), key)
 
 
-def grouped_library_functions(model, compiler="gcc", flags=GROUPED_FLAGS, directory=None):
+def grouped_library_functions(model, compiler="gcc", flags=GROUPED_FLAGS, directory=None,
+                              kernels=True):
     """``(daeF, jacF)`` of the compiled grouped library of ``model`` (built if needed), the
     scaled residual and its Jacobian blocks as external Functions (for benchmarks and for
     other solvers, such as scipy's, on the same kernels)."""
-    f, why = grouped_dae_function(model, compiler=compiler, flags=flags, directory=directory)
+    f, why = grouped_dae_function(model, compiler=compiler, flags=flags, directory=directory,
+                                  kernels=kernels)
     if f is None:
         raise RuntimeError(f"no compiled library for model '{model.name}': {why}")
     directory = Path(directory) if directory else cache_dir()
-    lib = str(directory / f"ltd_{grouped_key(model, compiler, flags)}.so")
+    lib = str(directory / f"ltd_{grouped_key(model, compiler, flags, kernels)}.so")
     return ca.external("daeF", lib), ca.external("jacF", lib)
 
 

@@ -92,7 +92,7 @@ class GroupedDAE:
         return [(g.name, g.n, g.n_in, g.n_out, g.template.n_instructions(), g.level)
                 for g in self.groups]
 
-    def expressions(self, x, z, p, t, jacobian=False, x_scale=None):
+    def expressions(self, x, z, p, t, jacobian=False, x_scale=None, kernel=None):
         """``(ode, alg)`` as MX expressions of the MX vectors x, z, p and scalar t; with
         ``jacobian``, also ``J = d[ode; alg] / d[xs; z]`` where ``x = x_scale * xs``
         (``x_scale``: a vector, default ones).
@@ -101,21 +101,34 @@ class GroupedDAE:
         group's outputs have the derivative ``J_template(in) . d(in)/d(xs, z)``, with
         ``J_template`` the template's own sparse Jacobian mapped over the instances (one
         block-diagonal matrix per group) and ``d(in)/d(xs, z)`` the rows of the work
-        vector's derivative at the gathered inputs."""
+        vector's derivative at the gathered inputs.
+
+        ``kernel(group, kind, f)`` (``kind``: "res" or "jac"), if given, may return a
+        Function evaluating ``f`` over the group's instances in the transposed layout
+        (input ``n x n_in``, output ``n x n_out``: one column per input, contiguous over
+        the instances, as :mod:`ltdmodel.kernels` writes them) to use instead of
+        ``f.map(n, "serial")``; None keeps the map."""
         W = ca.vertcat(x, z, p, t, ca.DM(self.constants))
         nxz = self.nx + self.nz
         if jacobian:
             sc = np.ones(self.nx) if x_scale is None else np.asarray(x_scale, dtype=float)
             D = ca.MX(ca.vertcat(ca.DM(ca.Sparsity.diag(nxz), np.concatenate(
                 [sc, np.ones(self.nz)])), ca.DM(W.numel() - nxz, nxz)))
+        def mapped(g, f, kind):
+            """f over the group's instances, as one column (instance after instance)."""
+            k = kernel(g, kind, f) if kernel and g.n_in else None
+            if k is not None:
+                inp = ca.reshape(W[g.gather.ravel(order="C").tolist()], g.n, g.n_in)
+                return ca.reshape(k(inp).T, -1, 1)
+            inp = (ca.reshape(W[g.gather.ravel(order="F").tolist()], g.n_in, g.n)
+                   if g.n_in else ca.MX(0, g.n))
+            return ca.reshape((f if g.n == 1 else f.map(g.n, "serial"))(inp), -1, 1)
+
         for level in self.levels:
             parts, dparts = [], []
             for gi in level:
                 g = self.groups[gi]
-                idx = g.gather.ravel(order="F").tolist()
-                inp = ca.reshape(W[idx], g.n_in, g.n) if g.n_in else ca.MX(0, g.n)
-                f = g.template if g.n == 1 else g.template.map(g.n, "serial")
-                parts.append(ca.reshape(f(inp), g.n_out * g.n, 1))
+                parts.append(mapped(g, g.template, "res"))
                 if jacobian:
                     # only the inputs that depend on (xs, z) in some instance: parameters,
                     # t and lifted constants have no derivative to carry
@@ -126,9 +139,7 @@ class GroupedDAE:
                         dparts.append(ca.MX(g.n_out * g.n, nxz))
                         continue
                     jf, sp = g.jacobian_template(var)
-                    jm = jf if g.n == 1 else jf.map(g.n, "serial")
-                    block = ca.MX(ca.diagcat(*[sp] * g.n),
-                                  ca.reshape(jm(inp), sp.nnz() * g.n, 1))
+                    block = ca.MX(ca.diagcat(*[sp] * g.n), mapped(g, jf, "jac"))
                     vidx = g.gather[list(var), :].ravel(order="F").tolist()
                     dparts.append(ca.mtimes(block, D[vidx, :]))
             W = ca.vertcat(W, *parts)

@@ -1,0 +1,218 @@
+"""Vectorised C kernels: a template SX Function evaluated over all its instances in one
+loop that the C compiler turns into SIMD code.
+
+CasADi's generated ``f.map(n, "serial")`` calls the per-instance function through pointer
+arrays in its loop, and gcc neither inlines nor vectorises it.  Here the template's
+instruction list is written out as the body of that loop, under ``#pragma omp simd``:
+one local per SX work variable, input ``k`` of instance ``c`` read at ``x[k*n + c]`` and
+output ``r`` written at ``y[r*n + c]`` (the transposed layout: one contiguous column per
+input, as gcc vectorises only unit-stride loads here; ``GroupedDAE.expressions`` gathers
+into it).  The maths functions are declared ``omp declare simd``, so gcc calls glibc's
+vector maths library (libmvec: ``_ZGVdN4v_exp`` and so on), four instances at a time
+with AVX2.
+
+The operations are the template's, in its order.  The compiler flags change no value:
+``-ffp-contract=off`` (no fused multiply-add), ``-fno-math-errno`` (sqrt needs no errno
+branch), ``-fno-trapping-math`` (selects may be evaluated on both sides; no trap is
+enabled).  ``fmax``, ``fmin`` and ``sign`` are written as selects with C99's NaN
+semantics, since gcc has no vector form of the library calls.  The one difference from
+CasADi's own code is libmvec's exp, log, log1p, tanh, pow, ... (within 4 ulp, against
+glibc's scalar functions' 1 ulp; tests/test_kernels.py bounds the effect).
+
+Each kernel has CasADi's external-function interface (``NAME``, ``NAME_n_in``,
+``NAME_sparsity_in``, ``NAME_work``, ...), so ``casadi.external(NAME, lib)`` stands in an
+MX graph where ``template.map(n)`` stood (transposed), and CasADi's code generator emits a
+plain call to ``NAME`` for it; the kernels' object file is linked into the same library
+(ltdmodel.codegen).
+"""
+
+import math
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+
+class Unsupported(ValueError):
+    """The template uses an operation the emitter does not write (CasADi's map is used)."""
+
+
+_BINARY = {
+    ca.OP_ADD: "({a}+{b})", ca.OP_SUB: "({a}-{b})", ca.OP_MUL: "({a}*{b})",
+    ca.OP_DIV: "({a}/{b})", ca.OP_POW: "pow({a},{b})", ca.OP_CONSTPOW: "pow({a},{b})",
+    # fmax/fmin as selects (the NaN-ignoring C99 semantics): gcc has no vector fmax
+    ca.OP_FMIN: "(({a}<{b} || {b}!={b}) ? {a} : {b})",
+    ca.OP_FMAX: "(({a}>{b} || {b}!={b}) ? {a} : {b})", ca.OP_ATAN2: "atan2({a},{b})",
+    ca.OP_LT: "(casadi_real)({a}<{b})", ca.OP_LE: "(casadi_real)({a}<={b})",
+    ca.OP_EQ: "(casadi_real)({a}=={b})", ca.OP_NE: "(casadi_real)({a}!={b})",
+    ca.OP_AND: "(casadi_real)({a}&&{b})", ca.OP_OR: "(casadi_real)({a}||{b})",
+    ca.OP_IF_ELSE_ZERO: "({a}?{b}:0)", ca.OP_COPYSIGN: "copysign({a},{b})",
+    ca.OP_FMOD: "fmod({a},{b})", ca.OP_HYPOT: "hypot({a},{b})",
+}
+_UNARY = {
+    ca.OP_NEG: "(-{a})", ca.OP_SQ: "({a}*{a})", ca.OP_TWICE: "(2.*{a})",
+    ca.OP_INV: "(1./{a})", ca.OP_SQRT: "sqrt({a})", ca.OP_FABS: "fabs({a})",
+    # sign as arithmetic on comparisons (nested selects defeat gcc's if-conversion)
+    ca.OP_SIGN: "({a}!={a} ? {a} : (casadi_real)({a}>0) - (casadi_real)({a}<0))",
+    ca.OP_NOT: "(casadi_real)(!{a})",
+    ca.OP_FLOOR: "floor({a})", ca.OP_CEIL: "ceil({a})",
+    ca.OP_EXP: "exp({a})", ca.OP_LOG: "log({a})", ca.OP_LOG1P: "log1p({a})",
+    ca.OP_EXPM1: "expm1({a})", ca.OP_SIN: "sin({a})", ca.OP_COS: "cos({a})",
+    ca.OP_TAN: "tan({a})", ca.OP_TANH: "tanh({a})", ca.OP_SINH: "sinh({a})",
+    ca.OP_COSH: "cosh({a})", ca.OP_ASIN: "asin({a})", ca.OP_ACOS: "acos({a})",
+    ca.OP_ATAN: "atan({a})", ca.OP_ASINH: "asinh({a})", ca.OP_ACOSH: "acosh({a})",
+    ca.OP_ATANH: "atanh({a})", ca.OP_ERF: "erf({a})",
+}
+#: maths functions with a libmvec vector variant (glibc >= 2.35), declared ``omp declare
+#: simd`` so the loop can call them on a vector of instances
+VECTOR_MATHS = ("exp", "log", "log1p", "expm1", "pow", "sin", "cos", "tan", "tanh",
+                "sinh", "cosh", "asin", "acos", "atan", "asinh", "acosh", "atanh",
+                "atan2", "erf", "hypot")
+
+
+def _const(v):
+    if math.isnan(v):
+        return "NAN"
+    if math.isinf(v):
+        return "INFINITY" if v > 0 else "(-INFINITY)"
+    return repr(float(v))
+
+
+def body(f, n, x="x", y="y"):
+    """``(declaration, statements)``: C computing, for instance ``c`` of ``n``, the outputs
+    ``y[r*n + c]`` of the SX Function ``f`` (one dense input, one dense output) from its
+    inputs ``x[k*n + c]``; raises :class:`Unsupported` for an operation this module does
+    not write (calls included)."""
+    if f.n_in() != 1 or f.n_out() != 1 or not f.sparsity_in(0).is_dense() \
+            or not f.sparsity_out(0).is_dense():
+        raise Unsupported(f"{f.name()}: one dense input and one dense output expected")
+    lines, used = [], set()
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        i, o = f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_INPUT:
+            lines.append(f"w{o[0]} = {x}[{i[1] * n} + c];")
+        elif op == ca.OP_OUTPUT:
+            lines.append(f"{y}[{o[1] * n} + c] = w{i[0]};")
+        elif op == ca.OP_CONST:
+            lines.append(f"w{o[0]} = {_const(f.instruction_constant(k))};")
+        elif op in _UNARY:
+            lines.append(f"w{o[0]} = " + _UNARY[op].format(a=f"w{i[0]}") + ";")
+        elif op in _BINARY:
+            lines.append(f"w{o[0]} = " + _BINARY[op].format(a=f"w{i[0]}", b=f"w{i[1]}") + ";")
+        else:
+            raise Unsupported(f"{f.name()}: SX operation {op} is not written by "
+                              "ltdmodel.kernels")
+        if op != ca.OP_OUTPUT:
+            used.add(o[0])
+    decl = ("casadi_real " + ", ".join(f"w{j}" for j in sorted(used)) + ";") if used else ""
+    return decl, lines
+
+
+def declarations():
+    """The ``omp declare simd`` declarations of the maths functions."""
+    out = ["#ifdef LTD_VECTOR_MATHS"]
+    for fn in VECTOR_MATHS:
+        args = "double, double" if fn in ("pow", "atan2", "hypot") else "double"
+        out += ["#pragma omp declare simd notinbranch", f"double {fn}({args});"]
+    out.append("#endif")
+    return "\n".join(out) + "\n"
+
+
+PRELUDE = ("#include <math.h>\n#ifndef casadi_real\n#define casadi_real double\n#endif\n"
+           "#ifndef casadi_int\n#define casadi_int long long int\n#endif\n")
+
+_TEMPLATE = """
+static const casadi_int {name}_s_in[3] = {{{n}, {n_in}, 1}};
+static const casadi_int {name}_s_out[3] = {{{n}, {n_out}, 1}};
+casadi_int {name}_n_in(void) {{ return 1; }}
+casadi_int {name}_n_out(void) {{ return 1; }}
+const casadi_int* {name}_sparsity_in(casadi_int i) {{ return i == 0 ? {name}_s_in : 0; }}
+const casadi_int* {name}_sparsity_out(casadi_int i) {{ return i == 0 ? {name}_s_out : 0; }}
+int {name}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
+                casadi_int* sz_w) {{
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}}
+int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
+           int mem) {{
+  const casadi_real* restrict x = arg[0];
+  casadi_real* restrict y = res[0];
+  casadi_int c;
+  if (!y) return 0;
+  #pragma omp simd
+  for (c = 0; c < {n}; ++c) {{
+    {decl}
+      {stmts}
+  }}
+  return 0;
+}}
+"""
+
+
+def source(kernels):
+    """One C file of several kernels: ``kernels`` is a list of (f, n, name)."""
+    parts = [PRELUDE, declarations()]
+    for f, n, name in kernels:
+        decl, lines = body(f, n)
+        parts.append(_TEMPLATE.format(name=name, n=n, n_in=f.nnz_in(0),
+                                      n_out=f.nnz_out(0), decl=decl,
+                                      stmts="\n      ".join(lines)))
+    return "".join(parts)
+
+
+#: flags of the kernels' object file on top of the library's (none changes a value)
+KERNEL_FLAGS = ("-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
+                "-fopenmp-simd")
+_PROBED = {}
+
+
+def _cpu_has(flag):
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return any(line.startswith("flags") and flag in line.split() for line in
+               text.splitlines())
+
+
+def vector_flags(compiler="gcc"):
+    """``(flags, libs)`` for the kernels on this machine, probed once per compiler: AVX2
+    when the CPU has it, libmvec's vector maths (``-DLTD_VECTOR_MATHS``, ``-lmvec``) when
+    a test kernel calling exp compiles and links with it, else scalar maths in the
+    vectorised loop."""
+    if compiler in _PROBED:
+        return _PROBED[compiler]
+    x = ca.SX.sym("x", 2)
+    probe = ca.Function("probe", [x], [ca.exp(x[0]) * ca.log1p(x[1])])
+    candidates = []
+    if _cpu_has("avx2"):
+        candidates.append((("-mavx2", "-DLTD_VECTOR_MATHS"), ("-lmvec", "-lm")))
+    candidates += [(("-DLTD_VECTOR_MATHS",), ("-lmvec", "-lm")), ((), ("-lm",))]
+    chosen = ((), ("-lm",))
+    with tempfile.TemporaryDirectory() as tmp:
+        src = os.path.join(tmp, "probe.c")
+        Path(src).write_text(source([(probe, 8, "probe")]))
+        for flags, libs in candidates:
+            obj, so = os.path.join(tmp, "p.o"), os.path.join(tmp, "p.so")
+            ok = all(subprocess.run(cmd, capture_output=True).returncode == 0 for cmd in (
+                [compiler, "-O2", *KERNEL_FLAGS, *flags, "-fPIC", "-c", src, "-o", obj],
+                [compiler, "-shared", obj, "-o", so, *libs]))
+            if ok:
+                chosen = (KERNEL_FLAGS + flags, libs)
+                break
+    _PROBED[compiler] = chosen
+    return chosen
+
+
+def describe(compiler="gcc"):
+    """What the kernels of this machine use, for logs and ``Result.stats``."""
+    flags, libs = vector_flags(compiler)
+    parts = ["AVX2" if "-mavx2" in flags else "baseline SIMD",
+             "libmvec" if "-lmvec" in libs else "scalar maths"]
+    return "vectorised kernels (" + ", ".join(parts) + ")"
