@@ -49,7 +49,7 @@ from pathlib import Path
 import casadi as ca
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 6
+LAYOUT = 7
 #: compiler flags of the grouped layout
 GROUPED_FLAGS = ("-O2", "-fno-semantic-interposition")
 #: default compiler flags: -O1 compiles ~2x faster than -O2 and runs within ~5 %

@@ -33,6 +33,7 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 
 class Unsupported(ValueError):
@@ -127,10 +128,13 @@ PRELUDE = ("#include <math.h>\n#ifndef casadi_real\n#define casadi_real double\n
 _TEMPLATE = """
 static const casadi_int {name}_s_in[3] = {{{n}, {n_in}, 1}};
 static const casadi_int {name}_s_out[3] = {{{n}, {n_out}, 1}};
+static const casadi_int {name}_s_jac[] = {{{jac}}};
 casadi_int {name}_n_in(void) {{ return 1; }}
 casadi_int {name}_n_out(void) {{ return 1; }}
 const casadi_int* {name}_sparsity_in(casadi_int i) {{ return i == 0 ? {name}_s_in : 0; }}
 const casadi_int* {name}_sparsity_out(casadi_int i) {{ return i == 0 ? {name}_s_out : 0; }}
+const casadi_int* jac_{name}_sparsity_in(casadi_int i) {{ return i == 0 ? {name}_s_in : 0; }}
+const casadi_int* jac_{name}_sparsity_out(casadi_int i) {{ return i == 0 ? {name}_s_jac : 0; }}
 int {name}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
                 casadi_int* sz_w) {{
   if (sz_arg) *sz_arg = 1;
@@ -155,13 +159,27 @@ int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_re
 """
 
 
+def jacobian_sparsity(f, n):
+    """The sparsity of d out / d in of ``f`` mapped over ``n`` instances in the kernel's
+    layout (entry ``(r*n + c, k*n + c)`` where the template's output r depends on its
+    input k), so that CasADi propagates the true pattern through the kernel (without it
+    an external function counts as dense)."""
+    js = ca.jacobian_sparsity(f.call([f.sx_in(0)])[0], f.sx_in(0))
+    r, k = np.array(js.row()), np.array(js.get_col())
+    c = np.arange(n)
+    rows = (r[:, None] * n + c).ravel().tolist()
+    cols = (k[:, None] * n + c).ravel().tolist()
+    return ca.Sparsity.triplet(f.nnz_out(0) * n, f.nnz_in(0) * n, rows, cols)
+
+
 def source(kernels):
     """One C file of several kernels: ``kernels`` is a list of (f, n, name)."""
     parts = [PRELUDE, declarations()]
     for f, n, name in kernels:
         decl, lines = body(f, n)
+        jac = ", ".join(map(str, jacobian_sparsity(f, n).compress()))
         parts.append(_TEMPLATE.format(name=name, n=n, n_in=f.nnz_in(0),
-                                      n_out=f.nnz_out(0), decl=decl,
+                                      n_out=f.nnz_out(0), decl=decl, jac=jac,
                                       stmts="\n      ".join(lines)))
     return "".join(parts)
 

@@ -89,6 +89,9 @@ def test_the_compiled_train_with_kernels_is_the_flat_dae(tmp_path, monkeypatch):
     f, why = codegen.grouped_dae_function(model)
     assert f is not None and "vectorised kernels" in why
     daeF, jacF = codegen.grouped_library_functions(model)
+    # the kernels declare their Jacobian sparsity: the integrator's DAE is as sparse as the
+    # Jacobian IDAS factorises (an undeclared external function would count as dense)
+    assert f.jac_sparsity(0, 1).nnz() == jacF.sparsity_out(0).nnz() < 4 * model.nx
     d = model.dae()
     X, R = ca.vertcat(d["x"], d["z"]), ca.vertcat(d["ode"], d["alg"])
     flat = ca.Function("flat", [d["t"], d["x"], d["z"], d["p"]], [R, ca.jacobian(R, X)])
