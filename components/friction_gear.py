@@ -37,7 +37,7 @@ from .rigid_stop import rigid_stop_force
 
 
 def _box_table(x, xs, ys, width, corners=None):
-    return box_interp(x, xs, ys, BOX_FACTOR * width)
+    return box_interp(x, xs, ys, BOX_FACTOR * width, corners)
 
 
 #: "box" tables average over +-BOX_FACTOR * stroke_width: at 2 their corners have the

@@ -47,9 +47,10 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 7
+LAYOUT = 8
 #: compiler flags of the grouped layout
 GROUPED_FLAGS = ("-O2", "-fno-semantic-interposition")
 #: default compiler flags: -O1 compiles ~2x faster than -O2 and runs within ~5 %
@@ -202,24 +203,27 @@ def _build(key, functions, compiler, flags, directory):
     return ca.external("dae", str(lib)), f"compiled {lib} in {time.perf_counter() - tb:.2f} s"
 
 
-def _grouped_functions(model, kernel=None):
+def _grouped_functions(model, kernel=None, chain=None):
     """dae, daeF and jacF of the grouped model, scaled as :meth:`Model.dae`; jacF from
-    the templates' own Jacobians (ltdmodel.grouping.GroupedDAE.expressions; ``kernel``:
-    see there)."""
+    the templates' own Jacobians (ltdmodel.grouping.GroupedDAE.expressions; ``kernel``
+    and ``chain``: see there; ``chain`` returns the four blocks of jacF, scaled)."""
     g = model.grouped
     nom = model.state_nominal
     t, x, z, p, u = (ca.MX.sym(n, s) for n, s in
                      zip(_IN, (1, model.nx, model.nz, model.np, 0)))
     ode, alg, J = g.expressions(x * ca.DM(nom), z, p, t, jacobian=True, x_scale=nom,
-                                kernel=kernel)
+                                kernel=kernel, chain=chain)
     inv = ca.DM(1.0 / nom)
     ode = ode * inv
     nx = model.nx
     daeF = ca.Function("daeF", [t, x, z, p, u], [ode, alg], _IN, ["ode", "alg"])
-    Jo = ca.mtimes(ca.diag(inv), J[:nx, :]) if nx else J[:nx, :]
-    jacF = ca.Function("jacF", [t, x, z, p, u],
-                       [Jo[:, :nx], J[nx:, :nx], Jo[:, nx:], J[nx:, nx:]],
-                       _IN, [s.replace(":", "_") for s in _JAC])
+    if chain:
+        blocks = J
+    else:
+        Jo = ca.mtimes(ca.diag(inv), J[:nx, :]) if nx else J[:nx, :]
+        blocks = [Jo[:, :nx], J[nx:, :nx], Jo[:, nx:], J[nx:, nx:]]
+    jacF = ca.Function("jacF", [t, x, z, p, u], blocks, _IN,
+                       [s.replace(":", "_") for s in _JAC])
     o = [ca.MX.sym(n, daeF.sparsity_in(k)) for k, n in enumerate(_IN)]
     ode, alg = daeF(*o)
     dae = ca.Function("dae", o, [ode, alg, ca.MX(0, 1), ca.MX(0, 1)], ca.dyn_in(),
@@ -234,6 +238,7 @@ def _kernel_functions(model, key, compiler, flags, tmp):
     from . import kernels
 
     vec_flags, libs = kernels.vector_flags(compiler)
+    program = _program(model)
     found = {}  # (group name, kind) -> (f, n, C name)
 
     def record(g, kind, f):
@@ -244,11 +249,15 @@ def _kernel_functions(model, key, compiler, flags, tmp):
         found[(g.name, kind)] = (f, g.n, f"ltd{key}_{g.name}_{kind}")
         return None
 
-    _grouped_functions(model, kernel=record)  # which templates, which Jacobian inputs
-    if not found:
-        return _grouped_functions(model), [], ["-lm"]
+    def placeholder(values):
+        return [ca.MX(sp) for sp in program.sparsity]
+
+    # which templates the kernels evaluate, and which Jacobian inputs
+    _grouped_functions(model, kernel=record, chain=placeholder)
     src = Path(tmp) / "kernels.c"
-    src.write_text(kernels.source(list(found.values())))
+    chain_name = f"ltd{key}_chain"
+    src.write_text(kernels.source(list(found.values()))
+                   + kernels.chain_source(program, chain_name))
     obj, so = Path(tmp) / "kernels.o", Path(tmp) / "kernels.so"
     for cmd in ([compiler, *flags, *vec_flags, "-fPIC", "-c", str(src), "-o", str(obj)],
                 [compiler, "-shared", str(obj), "-o", str(so), *libs]):
@@ -256,8 +265,17 @@ def _kernel_functions(model, key, compiler, flags, tmp):
         if proc.returncode != 0:
             raise CompileFailed(_failure(compiler, proc))
     ext = {k: ca.external(name, str(so)) for k, (_, _, name) in found.items()}
-    fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)))
+    chain = ca.external(chain_name, str(so))
+    fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)),
+                            chain=lambda values: chain(values))
     return fs, [str(obj)], libs
+
+
+def _program(model):
+    """The Jacobian program of the scaled grouped DAE (ode rows divided by the states'
+    nominal values, as :meth:`Model.dae`)."""
+    nom = model.state_nominal
+    return model.grouped.jacobian_program(nom, np.concatenate([1.0 / nom, np.ones(model.nz)]))
 
 
 def grouped_dae_function(model, *, compiler="gcc", flags=GROUPED_FLAGS, directory=None,

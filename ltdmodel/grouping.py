@@ -92,7 +92,20 @@ class GroupedDAE:
         return [(g.name, g.n, g.n_in, g.n_out, g.template.n_instructions(), g.level)
                 for g in self.groups]
 
-    def expressions(self, x, z, p, t, jacobian=False, x_scale=None, kernel=None):
+    def jacobian_program(self, x_scale, row_scale):
+        """The chain rule of :meth:`expressions` as index arrays (:class:`JacobianProgram`):
+        the Jacobian ``J = diag(row_scale) d[ode; alg] / d[xs; z]`` (``x = x_scale * xs``)
+        from the values of the templates' Jacobians, with no sparse matrix algebra at run
+        time.  Cached per scaling."""
+        key = (np.asarray(x_scale, dtype=float).tobytes(),
+               np.asarray(row_scale, dtype=float).tobytes())
+        cache = self.__dict__.setdefault("_programs", {})
+        if key not in cache:
+            cache[key] = _jacobian_program(self, np.asarray(x_scale, dtype=float),
+                                           np.asarray(row_scale, dtype=float))
+        return cache[key]
+
+    def expressions(self, x, z, p, t, jacobian=False, x_scale=None, kernel=None, chain=None):
         """``(ode, alg)`` as MX expressions of the MX vectors x, z, p and scalar t; with
         ``jacobian``, also ``J = d[ode; alg] / d[xs; z]`` where ``x = x_scale * xs``
         (``x_scale``: a vector, default ones).
@@ -107,13 +120,21 @@ class GroupedDAE:
         Function evaluating ``f`` over the group's instances in the transposed layout
         (input ``n x n_in``, output ``n x n_out``: one column per input, contiguous over
         the instances, as :mod:`ltdmodel.kernels` writes them) to use instead of
-        ``f.map(n, "serial")``; None keeps the map."""
+        ``f.map(n, "serial")``; None keeps the map.
+
+        ``chain(values)``, if given (with ``jacobian``), replaces the sparse products:
+        ``values`` is the column of every group's template-Jacobian values (in the order
+        of :meth:`jacobian_program`, whose ``var`` are the inputs differentiated) and
+        ``chain`` returns what the call returns in place of ``J``."""
         W = ca.vertcat(x, z, p, t, ca.DM(self.constants))
         nxz = self.nx + self.nz
         if jacobian:
             sc = np.ones(self.nx) if x_scale is None else np.asarray(x_scale, dtype=float)
             D = ca.MX(ca.vertcat(ca.DM(ca.Sparsity.diag(nxz), np.concatenate(
                 [sc, np.ones(self.nz)])), ca.DM(W.numel() - nxz, nxz)))
+            program = self.jacobian_program(sc, np.ones(nxz)) if chain else None
+            values = []
+
         def mapped(g, f, kind):
             """f over the group's instances, as one column (instance after instance)."""
             k = kernel(g, kind, f) if kernel and g.n_in else None
@@ -129,7 +150,11 @@ class GroupedDAE:
             for gi in level:
                 g = self.groups[gi]
                 parts.append(mapped(g, g.template, "res"))
-                if jacobian:
+                if chain:
+                    var = program.var[gi]
+                    if var:
+                        values.append(mapped(g, g.jacobian_template(var)[0], "jac"))
+                elif jacobian:
                     # only the inputs that depend on (xs, z) in some instance: parameters,
                     # t and lifted constants have no derivative to carry
                     live = set(D.sparsity().row())
@@ -143,12 +168,14 @@ class GroupedDAE:
                     vidx = g.gather[list(var), :].ravel(order="F").tolist()
                     dparts.append(ca.mtimes(block, D[vidx, :]))
             W = ca.vertcat(W, *parts)
-            if jacobian:
+            if jacobian and not chain:
                 D = ca.vertcat(D, *dparts)
         ode = W[self.ode_index.tolist()] if self.nx else ca.MX(0, 1)
         alg = W[self.alg_index.tolist()] if self.nz else ca.MX(0, 1)
         if not jacobian:
             return ode, alg
+        if chain:
+            return ode, alg, chain(ca.vertcat(*values) if values else ca.MX(0, 1))
         rows = self.ode_index.tolist() + self.alg_index.tolist()
         return ode, alg, D[rows, :]
 
@@ -159,6 +186,94 @@ class GroupedDAE:
         ode, alg = self.expressions(x, z, p, t)
         return ca.Function(name, [x, z, p, t], [ode, alg], ["x", "z", "p", "t"],
                            ["ode", "alg"])
+
+
+@dataclass
+class JacobianProgram:
+    """``J`` from the templates' Jacobian values ``A`` (every group with a derivative, in
+    group order, instance after instance, each instance's values in the order of its
+    template Jacobian's nonzeros) through one buffer ``B``:
+
+    * ``B[:n0] = start`` (the derivatives of the states and unknowns: ``x_scale``, ones);
+    * ``B[n0 + t] = sum(A[ia[j]] * B[ib[j]] for j in range(ptr[t], ptr[t+1]))``: the
+      nonzeros of each group output's derivative row, level after level;
+    * block ``k`` of ``J`` (ode/x, alg/x, ode/z, alg/z) has the nonzeros
+      ``B[take[k]] * scale[k]``, in the order of ``sparsity[k]``."""
+
+    var: dict  # group index -> template inputs differentiated (empty: none)
+    start: np.ndarray
+    ptr: np.ndarray
+    ia: np.ndarray
+    ib: np.ndarray
+    sparsity: list
+    take: list
+    scale: list
+
+    @property
+    def n_values(self):
+        return int(self.ia.max()) + 1 if self.ia.size else 0
+
+    @property
+    def n_buffer(self):
+        return self.start.size + self.ptr.size - 1
+
+
+def _jacobian_program(dae, x_scale, row_scale):
+    nx, nz = dae.nx, dae.nz
+    nxz = nx + nz
+    start = np.concatenate([x_scale, np.ones(nz)])
+    rows = {w: ((w, w),) for w in range(nxz)}  # W position -> ((column, B index), ...)
+    ptr, ia, ib = [0], [], []
+    nbuf, offset, var_of = nxz, 0, {}
+    for level in dae.levels:
+        new = {}
+        for gi in level:
+            g = dae.groups[gi]
+            var = tuple(r for r in range(g.n_in) if any(int(k) in rows for k in g.gather[r]))
+            var_of[gi] = var
+            if not var:
+                continue
+            _, sp = g.jacobian_template(var)
+            nz_rows, nz_cols = sp.row(), sp.get_col()
+            nnz = sp.nnz()
+            for c in range(g.n):
+                acc = defaultdict(list)  # (output, column) -> [(A index, B index)]
+                for k in range(nnz):
+                    src = int(g.gather[var[nz_cols[k]], c])
+                    for col, b in rows.get(src, ()):
+                        acc[(nz_rows[k], col)].append((offset + c * nnz + k, b))
+                per_out = defaultdict(list)
+                for (r, col), terms in sorted(acc.items()):
+                    ia.extend(a for a, _ in terms)
+                    ib.extend(b for _, b in terms)
+                    ptr.append(len(ia))
+                    per_out[r].append((col, nbuf))
+                    nbuf += 1
+                for r, entries in per_out.items():
+                    new[g.base + c * g.n_out + r] = tuple(entries)
+            offset += nnz * g.n
+        rows.update(new)
+    final = list(dae.ode_index) + list(dae.alg_index)
+    blocks = {k: ([], [], [], []) for k in range(4)}  # rows, cols, B index, scale
+    for i, w in enumerate(final):
+        for col, b in rows.get(int(w), ()):
+            k = (0 if i < nx else 1) + (0 if col < nx else 2)
+            rr, cc, bb, ss = blocks[k]
+            rr.append(i if i < nx else i - nx)
+            cc.append(col if col < nx else col - nx)
+            bb.append(b)
+            ss.append(row_scale[i])
+    shapes = [(nx, nx), (nz, nx), (nx, nz), (nz, nz)]
+    sparsity, take, scale = [], [], []
+    for k in range(4):
+        rr, cc, bb, ss = (np.array(v) for v in blocks[k])
+        order = np.lexsort((rr, cc)) if rr.size else np.array([], dtype=int)  # column-major
+        sp = ca.Sparsity.triplet(*shapes[k], rr[order].tolist(), cc[order].tolist())
+        sparsity.append(sp)
+        take.append(bb[order].astype(int) if rr.size else np.array([], dtype=int))
+        scale.append(ss[order].astype(float) if rr.size else np.array([]))
+    return JacobianProgram(var_of, start, np.array(ptr), np.array(ia, dtype=int),
+                           np.array(ib, dtype=int), sparsity, take, scale)
 
 
 def _signature(f):

@@ -234,3 +234,63 @@ def describe(compiler="gcc"):
     parts = ["AVX2" if "-mavx2" in flags else "baseline SIMD",
              "libmvec" if "-lmvec" in libs else "scalar maths"]
     return "vectorised kernels (" + ", ".join(parts) + ")"
+
+
+def _array(ctype, name, values, fmt=str):
+    values = list(values) or [0]
+    return f"static const {ctype} {name}[{len(values)}] = {{" + ",".join(
+        map(fmt, values)) + "};\n"
+
+
+def chain_source(program, name):
+    """C source of ``name``: the Jacobian of the grouped model from its templates'
+    Jacobian values, by the index arrays of a
+    :class:`ltdmodel.grouping.JacobianProgram` (input: the values, dense; outputs: the
+    four blocks ode/x, alg/x, ode/z, alg/z with the program's sparsity)."""
+    n0, nbuf, nval = program.start.size, program.n_buffer, max(program.n_values, 1)
+    out = [f"\n/* {name}: Jacobian by the chain rule over the levels */\n",
+           _array("casadi_real", f"{name}_start", program.start, _const),
+           _array("int", f"{name}_ptr", program.ptr),
+           _array("int", f"{name}_ia", program.ia),
+           _array("int", f"{name}_ib", program.ib),
+           f"static const casadi_int {name}_s_in[3] = {{{nval}, 1, 1}};\n"]
+    for k in range(4):
+        out.append(_array("casadi_int", f"{name}_s{k}", program.sparsity[k].compress()))
+        out.append(_array("int", f"{name}_take{k}", program.take[k]))
+        out.append(_array("casadi_real", f"{name}_scale{k}", program.scale[k], _const))
+    n_t = program.ptr.size - 1
+    copies = "".join(
+        f"  if (res[{k}]) for (i = 0; i < {program.take[k].size}; ++i) "
+        f"res[{k}][i] = B[{name}_take{k}[i]] * {name}_scale{k}[i];\n" for k in range(4))
+    cases = "".join(f"    case {k}: return {name}_s{k};\n" for k in range(4))
+    out.append(f"""\
+casadi_int {name}_n_in(void) {{ return 1; }}
+casadi_int {name}_n_out(void) {{ return 4; }}
+const casadi_int* {name}_sparsity_in(casadi_int i) {{ return i == 0 ? {name}_s_in : 0; }}
+const casadi_int* {name}_sparsity_out(casadi_int i) {{
+  switch (i) {{
+{cases}    default: return 0;
+  }}
+}}
+int {name}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
+                casadi_int* sz_w) {{
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 4;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = {nbuf};
+  return 0;
+}}
+int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* B,
+           int mem) {{
+  const casadi_real* A = arg[0];
+  int i, j, t;
+  for (i = 0; i < {n0}; ++i) B[i] = {name}_start[i];
+  for (t = 0; t < {n_t}; ++t) {{
+    casadi_real acc = 0;
+    for (j = {name}_ptr[t]; j < {name}_ptr[t + 1]; ++j) acc += A[{name}_ia[j]] * B[{name}_ib[j]];
+    B[{n0} + t] = acc;
+  }}
+{copies}  return 0;
+}}
+""")
+    return "".join(out)

@@ -127,43 +127,35 @@ def _interp_functions(xs_bytes, ys_bytes):
     return terms, ca.Function("interp", [x, T], [f]), [xi for xi, _ in inner]
 
 
-_BOX = {}
-
-
-def box_interp(x, xs, ys, width):
+def box_interp(x, xs, ys, width, corners=None):
     """Piecewise-linear interpolation through (xs, ys) averaged over ``[x - width, x + width]``.
 
-    ``(G(x + width) - G(x - width)) / (2 width)``, G the exact integral of the linear
-    interpolant (linear extrapolation beyond the table): exact farther than ``width`` from
-    every corner, a parabola across each corner (within ``width / 4 * |slope change|`` of
-    the linear interpolant there), continuously differentiable.  Unlike
-    :func:`smooth_interp` its cost does not grow with the table: G is found by binary search
-    (``casadi.low``) in one MX function per table, called from SX expressions as a call
-    node (``benchmarks/bench_tables.py``: about 30x cheaper per lookup than the softplus sum
-    of a 53-point table in C, 1.6x in the virtual machine).  ``xs`` strictly increasing,
-    corners at least ``2 width`` apart for the error bound.
+    The interpolant is ``y0 + s0 (x - x0) + sum_k ds_k max(x - x_k, 0)`` (linear
+    extrapolation beyond the table), and averaging is linear, so the result is
+    ``y0 + s0 (x - x0) + sum_k ds_k B(x - x_k)`` with the averaged ramp
+    ``B(d) = u^2 / (4 width) + max(d - width, 0)``, ``u = min(max(d + width, 0), 2 width)``:
+    exactly ``0`` below ``-width``, ``d`` above ``width`` and a parabola between.  So the
+    table is exact farther than ``width`` from every corner, within ``width / 4 *
+    |slope change|`` of the linear interpolant at a corner, and continuously
+    differentiable.  Each corner costs a few additions, multiplications and selects, no
+    exp or log (the softplus corners of :func:`smooth_interp` cost an exp and a log1p
+    each), and the law vectorises (ltdmodel.kernels).  ``xs`` strictly increasing.
+
+    ``corners``: as in :func:`smooth_interp` (terms shared by tables with the same strokes
+    and width).
     """
     xs, ys = _table(xs, ys, "box_interp")
-    key = (xs.tobytes(), ys.tobytes())
-    if key not in _BOX:
-        _BOX[key] = _box_function(xs, ys, f"box_table_{len(_BOX)}")
-    f = _BOX[key]
-    if isinstance(x, ca.SX) or isinstance(width, ca.SX):
-        return f.call([ca.SX(x), ca.SX(width)], False, True)[0]
-    return f(x, width)
-
-
-def _box_function(xs, ys, name):
     slopes = np.diff(ys) / np.diff(xs)
-    G = np.concatenate([[0.0], np.cumsum(np.diff(xs) * (ys[:-1] + ys[1:]) / 2)])
-    X, Y, S, GS = (ca.MX(ca.DM(v)) for v in (xs[:-1], ys[:-1], slopes, G[:-1]))
-    grid = ca.MX(ca.DM(xs))
-
-    def integral(u):
-        i = ca.fmin(ca.fmax(ca.low(grid, u), 0), xs.size - 2)
-        d = u - X[i]
-        return GS[i] + d * (Y[i] + 0.5 * S[i] * d)
-
-    x, w = ca.MX.sym("x"), ca.MX.sym("w")
-    return ca.Function(name, [x, w], [(integral(x + w) - integral(x - w)) / (2 * w)],
-                       ["x", "width"], ["f"], {"never_inline": True})
+    f = ys[0] + slopes[0] * (x - xs[0])
+    for xi, ds in zip(xs[1:-1], np.diff(slopes)):
+        if ds == 0.0:
+            continue
+        term = corners.get(("box", float(xi))) if corners is not None else None
+        if term is None:
+            d = x - float(xi)
+            u = ca.fmin(ca.fmax(d + width, 0), 2 * width)
+            term = u * u / (4 * width) + ca.fmax(d - width, 0)
+            if corners is not None:
+                corners[("box", float(xi))] = term
+        f = f + ds * term
+    return f

@@ -55,18 +55,25 @@ def test_box_table_derivative_is_continuous_and_exact():
         assert float(df(x0, W)) == pytest.approx(fd, rel=1e-5)
 
 
-def test_box_table_cost_does_not_grow_with_the_table():
-    """A lookup is one call node, whatever the table's size; the softplus sum grows."""
+def test_a_box_corner_costs_no_exp_or_log_and_vectorises():
+    """A softplus corner costs an exp and a log1p; a box corner only additions,
+    multiplications and selects, and the table is plain SX (no call node), so the kernels
+    of ltdmodel.kernels write it."""
+    from ltdmodel import kernels
+
     x = ca.SX.sym("x")
-    big = np.linspace(0, 0.1, 60)
-    sizes = []
-    for xs in (XS, big):
-        ys = 1e7 * xs ** 2
-        box = ca.Function("b", [x], [box_interp(x, xs, ys, W)])
-        soft = ca.Function("s", [x], [smooth_interp(x, xs, ys, W)])
-        sizes.append((box.n_instructions(), soft.n_instructions()))
-    assert sizes[0][0] == sizes[1][0]
-    assert sizes[1][1] > 10 * sizes[0][1]
+    xs = np.linspace(0, 0.1, 60)
+    ys = 1e7 * xs ** 2
+    transcendental = {ca.OP_EXP, ca.OP_LOG, ca.OP_LOG1P, ca.OP_CALL}
+    box = ca.Function("b", [x], [box_interp(x, xs, ys, W)])
+    soft = ca.Function("s", [x], [smooth_interp(x, xs, ys, W)])
+
+    def count(f):
+        return sum(f.instruction_id(k) in transcendental for k in range(f.n_instructions()))
+
+    assert count(box) == 0
+    assert count(soft) == 2 * (xs.size - 2)
+    kernels.body(box, 8)  # no Unsupported
 
 
 def test_box_tables_keep_the_gears_impact_behaviour():

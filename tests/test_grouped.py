@@ -52,8 +52,8 @@ def small_train(**kw):
     lambda: shunting_impact.build("lookup"),
     small_train,
     lambda: small_train(gear="lookup"),
-    # box tables are call nodes, and the locomotives' gears call other tables than the
-    # wagons': they must not share a template
+    # box tables: the locomotives' gears have other tables than the wagons' (other corners
+    # and values), so they must not share a template or must lift the values exactly
     lambda: small_train(gear_options={"tables": "box"}),
 ], ids=["shunting-wedge", "shunting-lookup", "train-brakes-track-locomotives", "train-lookup",
         "train-box-tables"])
