@@ -50,7 +50,7 @@ import casadi as ca
 import numpy as np
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 8
+LAYOUT = 9
 #: compiler flags of the grouped layout
 GROUPED_FLAGS = ("-O2", "-fno-semantic-interposition")
 #: default compiler flags: -O1 compiles ~2x faster than -O2 and runs within ~5 %
@@ -246,7 +246,9 @@ def _kernel_functions(model, key, compiler, flags, tmp):
             kernels.body(f, g.n)  # raises Unsupported for calls and unknown operations
         except kernels.Unsupported:
             return None
-        found[(g.name, kind)] = (f, g.n, f"ltd{key}_{g.name}_{kind}")
+        # inputs gathered from the same position for every instance: loop invariants
+        uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
+        found[(g.name, kind)] = (f, g.n, f"ltd{key}_{g.name}_{kind}", uniform)
         return None
 
     def placeholder(values):
@@ -264,7 +266,7 @@ def _kernel_functions(model, key, compiler, flags, tmp):
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise CompileFailed(_failure(compiler, proc))
-    ext = {k: ca.external(name, str(so)) for k, (_, _, name) in found.items()}
+    ext = {k: ca.external(name, str(so)) for k, (_, _, name, _) in found.items()}
     chain = ca.external(chain_name, str(so))
     fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)),
                             chain=lambda values: chain(values))

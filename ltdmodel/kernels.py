@@ -81,11 +81,13 @@ def _const(v):
     return repr(float(v))
 
 
-def body(f, n, x="x", y="y"):
+def body(f, n, x="x", y="y", uniform=()):
     """``(declaration, statements)``: C computing, for instance ``c`` of ``n``, the outputs
     ``y[r*n + c]`` of the SX Function ``f`` (one dense input, one dense output) from its
     inputs ``x[k*n + c]``; raises :class:`Unsupported` for an operation this module does
-    not write (calls included)."""
+    not write (calls included).  ``uniform``: inputs equal for every instance (parameters
+    shared by the group, time), read from instance 0, so the compiler hoists what depends
+    only on them out of the loop: evaluated once per call, not once per instance."""
     if f.n_in() != 1 or f.n_out() != 1 or not f.sparsity_in(0).is_dense() \
             or not f.sparsity_out(0).is_dense():
         raise Unsupported(f"{f.name()}: one dense input and one dense output expected")
@@ -94,7 +96,8 @@ def body(f, n, x="x", y="y"):
         op = f.instruction_id(k)
         i, o = f.instruction_input(k), f.instruction_output(k)
         if op == ca.OP_INPUT:
-            lines.append(f"w{o[0]} = {x}[{i[1] * n} + c];")
+            at = f"{i[1] * n}" if i[1] in uniform else f"{i[1] * n} + c"
+            lines.append(f"w{o[0]} = {x}[{at}];")
         elif op == ca.OP_OUTPUT:
             lines.append(f"{y}[{o[1] * n} + c] = w{i[0]};")
         elif op == ca.OP_CONST:
@@ -173,10 +176,11 @@ def jacobian_sparsity(f, n):
 
 
 def source(kernels):
-    """One C file of several kernels: ``kernels`` is a list of (f, n, name)."""
+    """One C file of several kernels: ``kernels`` is a list of (f, n, name) or (f, n,
+    name, uniform inputs)."""
     parts = [PRELUDE, declarations()]
-    for f, n, name in kernels:
-        decl, lines = body(f, n)
+    for f, n, name, *uniform in kernels:
+        decl, lines = body(f, n, uniform=set(uniform[0]) if uniform else ())
         jac = ", ".join(map(str, jacobian_sparsity(f, n).compress()))
         parts.append(_TEMPLATE.format(name=name, n=n, n_in=f.nnz_in(0),
                                       n_out=f.nnz_out(0), decl=decl, jac=jac,
