@@ -29,6 +29,7 @@ import os
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -57,18 +58,6 @@ def clock(fn, *a, **k):
     return time.perf_counter() - t0, out
 
 
-def per_call(f, args, n=200):
-    """Best-of-3 mean time (us) of ``n`` calls of ``f(*args)``."""
-    f(*args)
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            f(*args)
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best * 1e6
-
-
 def grid():
     return np.linspace(0.0, T_END, int(round(T_END / DT)) + 1)
 
@@ -81,11 +70,12 @@ def summary(train, res):
             "peak_vehicle": a["max_force_vehicle"], "peak_wagon": a["max_force_wagon"]}
 
 
-def build_parts(gear, wagons=None, locomotives=2, warm=False):
+def build_parts(gear, wagons=None, locomotives=2, warm=False, tables="softplus"):
     """Train, compile, grouping (cold only: a cached library is found without it), key
     and C or cache look-up, integrator: times (s) and objects."""
     times = {}
-    times["train"], train = clock(build_train, gear, wagons, locomotives=locomotives)
+    times["train"], train = clock(build_train, gear, wagons, locomotives=locomotives,
+                                  tables=tables)
     times["compile"], model = clock(ltd.compile, train)
     if not warm:
         times["grouping"], _ = clock(lambda: model.grouped)
@@ -96,14 +86,34 @@ def build_parts(gear, wagons=None, locomotives=2, warm=False):
     return train, model, times, why
 
 
-def brake(gear):
-    say(f"== full brake, 1+1 consist, {gear}, validated settings {TOLERANCES}, "
-        f"{DT * 1e3:.0f} ms grid ==")
+#: the paths compared: label -> simulate's codegen option
+PATHS = {"C kernels": None, "C CasADi map": {"kernels": False}, "SX VM flat": False}
+
+
+def run_path(model, train, codegen_option):
+    """One full brake on a path: wall time, steps, per-call costs (IDAS's record_time)."""
+    t = grid()
+    opts = dict(TOLERANCES, record_time=True)
+    res = ltd.simulate(model, t, progress=False, codegen=codegen_option, **opts)
+    st = res.stats
+    per_call = {k: 1e6 * st[f"t_proc_{k}"] / st[f"n_call_{k}"] for k in ("daeF", "jacF")
+                if st.get(f"n_call_{k}")}
+    other = res.wall_time - sum(st.get(f"t_proc_{k}", 0.0) for k in ("daeF", "jacF"))
+    return {"wall_s": res.wall_time, "steps": res.stats["nsteps"],
+            "residuals": res.stats["nfevals"], "jacobians": res.stats["nlinsetups"],
+            "backend": res.stats["backend"], "per_call_us": per_call,
+            "other_us_per_step": 1e6 * other / res.stats["nsteps"], "load": load(),
+            **summary(train, res)}
+
+
+def brake(gear, tables):
+    say(f"== full brake, 1+1 consist, {gear}, {tables} tables, validated settings "
+        f"{TOLERANCES}, {DT * 1e3:.0f} ms grid ==")
     say(f"  {load()}")
     out = {}
     with tempfile.TemporaryDirectory() as cold:
         os.environ["LTDMODEL_CACHE"] = cold
-        train, model, cold_t, why = build_parts(gear)
+        train, model, cold_t, why = build_parts(gear, tables=tables)
         say(f"  {model!r}")
         say(f"  grouped: {model.grouped!r}")
         for row in model.grouped.summary():
@@ -113,57 +123,41 @@ def brake(gear):
         say("  build, cold cache: " + ", ".join(f"{k} {v:.2f} s" for k, v in cold_t.items())
             + f"  ({why})")
         # warm: a fresh train and model of the same structure, library on disk
-        _, model_w, warm_t, why_w = build_parts(gear, warm=True)
+        _, _, warm_t, why_w = build_parts(gear, warm=True, tables=tables)
         say("  build, warm cache: " + ", ".join(f"{k} {v:.2f} s" for k, v in warm_t.items())
             + f"  ({why_w.split(' ')[0]} library)")
         for label, tt in (("cold", cold_t), ("warm", warm_t)):
-            core = sum(tt.values()) - tt["train"]
             say(f"  build total {label}: {sum(tt.values()):.2f} s (train {tt['train']:.2f} s + "
-                f"compile, grouping, key and C, integrator {core:.2f} s); target <= "
+                f"compile, grouping, key and C, integrator "
+                f"{sum(tt.values()) - tt['train']:.2f} s); target <= "
                 f"{'5' if label == 'cold' else '1'} s")
         out["build_cold_s"], out["build_warm_s"] = cold_t, warm_t
-        t = grid()
-        res_c = ltd.simulate(model, t, progress=False, **TOLERANCES)
-        say(f"  {load()}")
-        res_v = ltd.simulate(model, t, progress=False, codegen=False, **TOLERANCES)
-        say(f"  {load()}")
-        for label, res in (("compiled grouped kernels", res_c), ("SX VM, flat (old path)", res_v)):
-            n = res.stats["nsteps"]
-            s = summary(train, res)
-            say(f"  {label:26s} [{res.stats['backend']}]: {res.wall_time:6.2f} s, {n} steps "
-                f"({res.wall_time / n * 1e6:.0f} us/step; {res.stats['nfevals']} residuals, "
-                f"{res.stats['nlinsetups']} Jacobians) -> {s}")
-            out[label] = {"wall_s": res.wall_time, "steps": n, "stats": res.stats, **s}
-        ratio = res_v.wall_time / res_c.wall_time
-        pstep = ((res_v.wall_time / res_v.stats["nsteps"])
-                 / (res_c.wall_time / res_c.stats["nsteps"]))
-        say(f"  integration ratio old / new: {ratio:.2f} (per step {pstep:.2f}); "
-            f"target: compiled <= 4 s")
-        # one residual and one Jacobian, both paths, at the final state of the run
-        daeF, jacF = codegen.grouped_library_functions(model)
-        d = model.dae()
-        X = ca.vertcat(d["x"], d["z"])
-        R = ca.vertcat(d["ode"], d["alg"])
-        rF = ca.Function("r", [d["t"], d["x"], d["z"], d["p"]], [R])
-        jF = ca.Function("j", [d["t"], d["x"], d["z"], d["p"]], [ca.jacobian(R, X)])
-        xs = res_c.x[:, 3000] / model.state_nominal
-        z, p = res_c.z[:, 3000] if model.nz else [], res_c.p
-        c_r, c_j = per_call(daeF, (30.0, xs, z, p, [])), per_call(jacF, (30.0, xs, z, p, []))
-        v_r, v_j = per_call(rF, (30.0, xs, z, p)), per_call(jF, (30.0, xs, z, p), n=50)
-        say(f"  per call (us): residual C {c_r:.0f} / VM {v_r:.0f}; Jacobian C {c_j:.0f} / "
-            f"VM {v_j:.0f}")
-        out["per_call_us"] = {"residual_c": c_r, "residual_vm": v_r, "jacobian_c": c_j,
-                              "jacobian_vm": v_j}
-        RESULTS[f"brake_{gear}"] = out
+        out["paths"] = {}
+        for label, option in PATHS.items():
+            r = run_path(model, train, option)
+            out["paths"][label] = r
+            pc = ", ".join(f"{k} {v:.0f} us" for k, v in r["per_call_us"].items())
+            say(f"  {label:13s} [{r['backend']}]: {r['wall_s']:6.2f} s, {r['steps']} steps "
+                f"({r['wall_s'] / r['steps'] * 1e6:.0f} us/step; {r['residuals']} residuals, "
+                f"{r['jacobians']} Jacobians; per call {pc}; other "
+                f"{r['other_us_per_step']:.0f} us/step) -> "
+                + str({k: r[k] for k in ("distance_m", "time_s", "peak_kN", "peak_wagon")})
+                + f"; {r['load']}")
+        new, old = out["paths"]["C kernels"], out["paths"]["SX VM flat"]
+        say(f"  integration ratio SX VM flat (old path) / C kernels: "
+            f"{old['wall_s'] / new['wall_s']:.2f}; C CasADi map / C kernels: "
+            f"{out['paths']['C CasADi map']['wall_s'] / new['wall_s']:.2f}; "
+            f"target: C kernels <= 4 s")
+        RESULTS[f"brake_{gear}_{tables}"] = out
         return model, train
 
 
-def big():
-    say("== 848 vehicles: 840 wagons behind 8 HXD1, wedge, compiled ==")
+def big(tables):
+    say(f"== 848 vehicles: 840 wagons behind 8 HXD1, wedge, {tables} tables, compiled ==")
     say(f"  {load()}")
     with tempfile.TemporaryDirectory() as cold:
         os.environ["LTDMODEL_CACHE"] = cold
-        train, model, tt, why = build_parts("wedge", 840, locomotives=8)
+        train, model, tt, why = build_parts("wedge", 840, locomotives=8, tables=tables)
         say(f"  {model!r}; {model.grouped!r}")
         say("  build, cold cache: " + ", ".join(f"{k} {v:.2f} s" for k, v in tt.items())
             + f"; total {sum(tt.values()):.2f} s, without the train "
@@ -174,7 +168,8 @@ def big():
         say(f"  integration [{res.stats['backend']}]: {res.wall_time:.2f} s, {n} steps "
             f"({res.wall_time / n * 1e6:.0f} us/step) -> {s}; target <= 60 s")
         say(f"  {load()}")
-        RESULTS["848"] = {"build_s": tt, "wall_s": res.wall_time, "steps": n, **s}
+        RESULTS[f"848_{tables}"] = {"build_s": tt, "wall_s": res.wall_time, "steps": n,
+                                    "load": load(), **s}
 
 
 def adjoint():
@@ -251,19 +246,95 @@ def scipy_reference():
                         "idas_steps": res.stats["nsteps"]}
 
 
+#: markers of the generated block in docs/architecture.md
+DOC_BEGIN = "<!-- bench_kernels:begin (generated: bench_kernels.py --write-docs) -->"
+DOC_END = "<!-- bench_kernels:end -->"
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "architecture.md"
+JSON = Path(__file__).resolve().parent / "results" / "bench_kernels.json"
+
+
+def docs_block(r):
+    """The markdown of docs/architecture.md's measured block, from the benchmark's JSON."""
+    lines = [f"One run of `benchmarks/bench_kernels.py` ({r['meta']['date']}, "
+             f"{r['meta']['load_start']}, at the start; each row's load is in "
+             "`benchmarks/results/bench_kernels.txt`).", "",
+             "| 212 vehicles | path | steps | integration (s) | per step (us) | residual (us) "
+             "| Jacobian (us) | other (us/step) | distance (m) | time (s) | peak (kN), wagon |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    builds = []
+    for key, b in r.items():
+        if not key.startswith("brake_"):
+            continue
+        _, gear, tables = key.split("_")
+        for label, p in b["paths"].items():
+            pc = p["per_call_us"]
+            lines.append(
+                f"| {gear}, {tables} | {label} | {p['steps']:,} | {p['wall_s']:.2f} | "
+                f"{p['wall_s'] / p['steps'] * 1e6:.0f} | {pc.get('daeF', float('nan')):.0f} | "
+                f"{pc.get('jacF', float('nan')):.0f} | {p['other_us_per_step']:.0f} | "
+                f"{p['distance_m']:.2f} | {p['time_s']:.3f} | {p['peak_kN']:,.1f}, "
+                f"{p['peak_wagon']} |")
+        for label in ("cold", "warm"):
+            tt = b[f"build_{label}_s"]
+            builds.append(f"| {gear}, {tables} | {label} | {sum(tt.values()):.2f} | "
+                          + " | ".join(f"{tt.get(k, float('nan')):.2f}" for k in
+                                       ("train", "compile", "grouping", "kernels",
+                                        "integrator")) + " |")
+    lines += ["", "| build (212 vehicles) | cache | total (s) | train | compile | grouping | "
+              "key and C | integrator |", "|---|---|---|---|---|---|---|---|", *builds]
+    big = [(k.split("_", 1)[1], v) for k, v in r.items() if k.startswith("848_")]
+    if big:
+        lines += ["", "| 848 vehicles (wedge) | build cold (s) | of it train (s) | steps | "
+                  "integration (s) | distance (m) | peak (kN), vehicle |",
+                  "|---|---|---|---|---|---|---|"]
+        for tables, v in big:
+            lines.append(f"| {tables} | {sum(v['build_s'].values()):.1f} | "
+                         f"{v['build_s']['train']:.1f} | {v['steps']:,} | {v['wall_s']:.1f} | "
+                         f"{v['distance_m']:.2f} | {v['peak_kN']:,.1f}, {v['peak_vehicle']} |")
+    if "adjoint" in r:
+        a = r["adjoint"]
+        sims = ", ".join(f"{k} {w:.1f} s (ratio {a['adjoint_s'] / w:.1f})"
+                         for k, (w, _) in a["sims"].items())
+        lines += ["", f"Adjoint gradient of the KS maximum coupler force w.r.t. 10 parameters "
+                  f"(SX VM, flat DAE, build included): {a['adjoint_s']:.1f} s; one simulation: "
+                  f"{sims}."]
+    if "scipy" in r:
+        sc = r["scipy"]
+        lines += ["", f"scipy `solve_ivp` BDF on the same compiled library: {sc['scipy_s']:.1f} s "
+                  f"({sc['nfev'][0]:,} right-hand sides, {sc['nfev'][1]:,} Jacobians) against "
+                  f"IDAS {sc['idas_s']:.2f} s: ratio {sc['scipy_s'] / sc['idas_s']:.1f}."]
+    return "\n".join(lines)
+
+
+def write_docs(result, path=DOCS):
+    text = path.read_text()
+    a, b = text.index(DOC_BEGIN) + len(DOC_BEGIN), text.index(DOC_END)
+    path.write_text(text[:a] + "\n" + docs_block(result) + "\n" + text[b:])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip", nargs="*", default=[],
                     choices=("lookup", "848", "adjoint", "scipy"))
+    ap.add_argument("--tables", nargs="*", default=["softplus", "box"])
     ap.add_argument("--out", default="benchmarks/results/bench_kernels.txt")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="only regenerate docs/architecture.md's block from the saved JSON")
     args = ap.parse_args(argv)
-    say(f"bench_kernels {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; casadi "
+    if args.write_docs:
+        write_docs(json.loads(JSON.read_text()))
+        return
+    RESULTS["meta"] = {"date": time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime()),
+                       "load_start": load()}
+    say(f"bench_kernels {RESULTS['meta']['date']}; casadi "
         f"{ca.__version__}; {os.cpu_count()} cores; {load()}")
-    brake("wedge")
-    if "lookup" not in args.skip:
-        brake("lookup")
+    for tables in args.tables:
+        brake("wedge", tables)
+        if "lookup" not in args.skip:
+            brake("lookup", tables)
     if "848" not in args.skip:
-        big()
+        for tables in args.tables:
+            big(tables)
     if "adjoint" not in args.skip:
         adjoint()
     if "scipy" not in args.skip:

@@ -339,16 +339,17 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
 
     tw = _time.perf_counter()
     args = {"x0": xs0, "z0": z0, "p": p}
+    run = _Run(F, args)
     with _NanWarnings(model) as nan:
         try:
-            out = _run_watched(F, args, t, model.name) if progress else F(**args)
+            _run_watched(run, t, model.name) if progress else run()
         except RuntimeError as err:
             raise _failure(model, t, xs0, z0, p, options, err, nan) from None
     if nan.count:  # IDAS recovered by smaller steps: say so once
         warnings.warn(f"simulate(): model '{model.name}':{nan.summary()} IDAS recovered by "
                       "reducing its step.", RuntimeWarning, stacklevel=2)
-    X, Z = np.asarray(out["xf"]), np.asarray(out["zf"])
-    stats = _stats(F)
+    X, Z = run.out["xf"], run.out["zf"]
+    stats = _stats(run.stats(), options.get("record_time", False))
     wall = _time.perf_counter() - tw
     stats.update(backend(model, codegen)[1])
     X = X * nom[:, None]
@@ -364,14 +365,52 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
     return res
 
 
-def _stats(F):
-    s = F.stats()
+class _Run:
+    """One call of the integrator ``F`` with ``args``, its outputs ``xf`` and ``zf``
+    written straight into numpy arrays (CasADi's FunctionBuffer): converting the returned
+    DM of a whole trajectory to numpy costs about 0.1 us per value, a second for the
+    212-vehicle brake on a 10 ms grid.  The call releases the GIL (the progress bar reads
+    :meth:`stats` meanwhile); on failure it is repeated as a plain call, which raises
+    CasADi's error with IDAS's message."""
+
+    def __init__(self, F, args):
+        self.F, self.args = F, args
+        self.buf, self.ev = F.buffer()
+        self._keep = []
+        for name, value in args.items():
+            a = np.ascontiguousarray(np.asarray(value, dtype=float).ravel(order="F"))
+            self._keep.append(a)
+            if a.size:
+                self.buf.set_arg(F.index_in(name), memoryview(a))
+        self.out = {}
+        for name in ("xf", "zf"):
+            i = F.index_out(name)
+            flat = np.zeros(F.nnz_out(i))
+            if flat.size:
+                self.buf.set_res(i, memoryview(flat))
+            self.out[name] = flat.reshape(F.size_out(i), order="F")
+
+    def __call__(self):
+        self.ev()
+        if self.buf.ret() != 0:
+            self.F(**self.args)  # raises with the message (and statistics) of the failure
+            raise RuntimeError("the integrator failed (no message)")
+
+    def stats(self):
+        return self.buf.stats()
+
+
+def _stats(s, timing=False):
     keys = ("nsteps", "netfails", "nncfails", "nfevals", "nlinsetups", "nniters")
-    return {k: int(s[k]) for k in keys if k in s}
+    out = {k: int(s[k]) for k in keys if k in s}
+    if timing:  # the integrator option record_time: CPU time (s) and calls per function
+        out.update({k: float(v) for k, v in s.items()
+                    if k.startswith(("t_proc_", "n_call_")) and v})
+    return out
 
 
-def _run_watched(F, args, t, name):
-    """``F(**args)`` in a worker thread while a tqdm bar follows IDAS's current time.
+def _run_watched(run, t, name):
+    """``run()`` in a worker thread while a tqdm bar follows IDAS's current time.
 
     The integrator's statistics (``tcur``) are updated at every output time and can be
     read while it runs; the run itself is the same single call as without the bar."""
@@ -381,7 +420,7 @@ def _run_watched(F, args, t, name):
 
     def work():
         try:
-            box["out"] = F(**args)
+            run()
         except BaseException as err:  # re-raised in the caller's thread
             box["err"] = err
 
@@ -394,14 +433,13 @@ def _run_watched(F, args, t, name):
         while worker.is_alive():
             worker.join(0.2)
             try:
-                now = float(F.stats().get("tcur", t0)) - t0
+                now = float(run.stats().get("tcur", t0)) - t0
             except RuntimeError:
                 continue
             bar.n = max(0.0, min(now, span))  # the first poll may see the last run's time
             bar.refresh()
     if "err" in box:
         raise box["err"]
-    return box["out"]
 
 
 def _failure(model, t, xs0, z0, p, options, err, nan=None):
