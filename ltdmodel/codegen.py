@@ -50,7 +50,7 @@ import casadi as ca
 import numpy as np
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 9
+LAYOUT = 10
 #: compiler flags of the grouped layout
 GROUPED_FLAGS = ("-O2", "-fno-semantic-interposition")
 #: default compiler flags: -O1 compiles ~2x faster than -O2 and runs within ~5 %
@@ -213,6 +213,8 @@ def _grouped_functions(model, kernel=None, chain=None):
                      zip(_IN, (1, model.nx, model.nz, model.np, 0)))
     ode, alg, J = g.expressions(x * ca.DM(nom), z, p, t, jacobian=True, x_scale=nom,
                                 kernel=kernel, chain=chain)
+    if chain:  # jacF's outputs come with its Jacobian values; daeF has its own graph
+        ode, alg = g.expressions(x * ca.DM(nom), z, p, t, kernel=kernel)
     inv = ca.DM(1.0 / nom)
     ode = ode * inv
     nx = model.nx

@@ -58,6 +58,18 @@ class Group:
                           Jt.sparsity())
         return cache[var]
 
+    def value_and_jacobian(self, var):
+        """The Function of the template's input giving its outputs followed by the
+        nonzeros of :meth:`jacobian_template` (one expression graph, built once)."""
+        cache = self.__dict__.setdefault("_valjac", {})
+        if var not in cache:
+            x = self.template.sx_in(0)
+            out = self.template.call([x])[0]
+            jt = ca.jacobian(out, x[list(var)])
+            cache[var] = ca.Function(f"vj{self.template.name()}", [x], [ca.vertcat(
+                out, ca.vec(jt.get_nz(False, slice(None))))], ["in"], ["out"])
+        return cache[var]
+
     @property
     def n_in(self):
         return self.gather.shape[0]
@@ -116,7 +128,7 @@ class GroupedDAE:
         block-diagonal matrix per group) and ``d(in)/d(xs, z)`` the rows of the work
         vector's derivative at the gathered inputs.
 
-        ``kernel(group, kind, f)`` (``kind``: "res" or "jac"), if given, may return a
+        ``kernel(group, kind, f)`` (``kind``: "res", "jac" or "valjac"), if given, may return a
         Function evaluating ``f`` over the group's instances in the transposed layout
         (input ``n x n_in``, output ``n x n_out``: one column per input, contiguous over
         the instances, as :mod:`ltdmodel.kernels` writes them) to use instead of
@@ -149,12 +161,17 @@ class GroupedDAE:
             parts, dparts = [], []
             for gi in level:
                 g = self.groups[gi]
+                var = program.var[gi] if chain else None
+                if var:
+                    # outputs and Jacobian values from one function: the Jacobian repeats
+                    # the outputs' operations, so the outputs come (almost) for free
+                    both = ca.reshape(mapped(g, g.value_and_jacobian(var), "valjac"),
+                                      g.n_out + g.jacobian_template(var)[1].nnz(), g.n)
+                    parts.append(ca.reshape(both[:g.n_out, :], -1, 1))
+                    values.append(ca.reshape(both[g.n_out:, :], -1, 1))
+                    continue
                 parts.append(mapped(g, g.template, "res"))
-                if chain:
-                    var = program.var[gi]
-                    if var:
-                        values.append(mapped(g, g.jacobian_template(var)[0], "jac"))
-                elif jacobian:
+                if jacobian and not chain:
                     # only the inputs that depend on (xs, z) in some instance: parameters,
                     # t and lifted constants have no derivative to carry
                     live = set(D.sparsity().row())
