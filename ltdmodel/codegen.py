@@ -50,7 +50,7 @@ import casadi as ca
 import numpy as np
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 10
+LAYOUT = 11
 #: compiler flags of the grouped layout
 GROUPED_FLAGS = ("-O2", "-fno-semantic-interposition")
 #: default compiler flags: -O1 compiles ~2x faster than -O2 and runs within ~5 %
@@ -250,7 +250,7 @@ def _kernel_functions(model, key, compiler, flags, tmp):
             return None
         # inputs gathered from the same position for every instance: loop invariants
         uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
-        found[(g.name, kind)] = (f, g.n, f"ltd{key}_{g.name}_{kind}", uniform)
+        found[(g.name, kind)] = (f, kernels.lanes(g.n), f"ltd{key}_{g.name}_{kind}", uniform)
         return None
 
     def placeholder(values):

@@ -151,8 +151,12 @@ class GroupedDAE:
             """f over the group's instances, as one column (instance after instance)."""
             k = kernel(g, kind, f) if kernel and g.n_in else None
             if k is not None:
-                inp = ca.reshape(W[g.gather.ravel(order="C").tolist()], g.n, g.n_in)
-                return ca.reshape(k(inp).T, -1, 1)
+                # a kernel may run over more lanes than instances (padded with copies of
+                # the last one): only the first n outputs are kept
+                n_k = k.size1_in(0)
+                gather = np.hstack([g.gather, np.repeat(g.gather[:, -1:], n_k - g.n, axis=1)])
+                out = k(ca.reshape(W[gather.ravel(order="C").tolist()], n_k, g.n_in))
+                return ca.reshape((out[:g.n, :] if n_k > g.n else out).T, -1, 1)
             inp = (ca.reshape(W[g.gather.ravel(order="F").tolist()], g.n_in, g.n)
                    if g.n_in else ca.MX(0, g.n))
             return ca.reshape((f if g.n == 1 else f.map(g.n, "serial"))(inp), -1, 1)

@@ -188,6 +188,19 @@ def source(kernels):
     return "".join(parts)
 
 
+#: the kernels run over a multiple of this many lanes (the widest vector used: 4 doubles
+#: with AVX2), the instances padded with copies of the last one, so that every instance
+#: goes through the same vector code: a scalar remainder loop would call glibc's scalar
+#: maths, which rounds differently from libmvec's, and two instances with equal inputs (a
+#: trailing locomotive and its master) would differ in the last bit
+LANES = 4
+
+
+def lanes(n):
+    """The number of lanes a kernel over ``n`` instances runs."""
+    return -(-n // LANES) * LANES
+
+
 #: flags of the kernels' object file on top of the library's (none changes a value)
 KERNEL_FLAGS = ("-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
                 "-fopenmp-simd")
