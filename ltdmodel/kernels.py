@@ -116,12 +116,14 @@ def body(f, n, x="x", y="y", uniform=()):
 
 
 def declarations():
-    """The ``omp declare simd`` declarations of the maths functions."""
-    out = ["#ifdef LTD_VECTOR_MATHS"]
+    """The ``omp declare simd`` declarations of the maths functions, each under its own
+    macro (``LTD_VM_exp``, ...: :func:`vector_flags` defines those this machine's libmvec
+    has)."""
+    out = []
     for fn in VECTOR_MATHS:
         args = "double, double" if fn in ("pow", "atan2", "hypot") else "double"
-        out += ["#pragma omp declare simd notinbranch", f"double {fn}({args});"]
-    out.append("#endif")
+        out += [f"#ifdef LTD_VM_{fn}", "#pragma omp declare simd notinbranch",
+                f"double {fn}({args});", "#endif"]
     return "\n".join(out) + "\n"
 
 
@@ -218,28 +220,33 @@ def _cpu_has(flag):
 
 def vector_flags(compiler="gcc"):
     """``(flags, libs)`` for the kernels on this machine, probed once per compiler: AVX2
-    when the CPU has it, libmvec's vector maths (``-DLTD_VECTOR_MATHS``, ``-lmvec``) when
-    a test kernel calling exp compiles and links with it, else scalar maths in the
-    vectorised loop."""
+    when the CPU has it, and libmvec's vector maths for the functions a test kernel
+    calling them compiles and links with (all of :data:`VECTOR_MATHS`, glibc >= 2.35, or
+    the classic exp, log, pow, sin, cos; linked with ``-z defs`` so that a missing vector
+    symbol fails the build, not a run), else scalar maths in the vectorised loop."""
     if compiler in _PROBED:
         return _PROBED[compiler]
-    x = ca.SX.sym("x", 2)
-    probe = ca.Function("probe", [x], [ca.exp(x[0]) * ca.log1p(x[1])])
-    candidates = []
-    if _cpu_has("avx2"):
-        candidates.append((("-mavx2", "-DLTD_VECTOR_MATHS"), ("-lmvec", "-lm")))
-    candidates += [(("-DLTD_VECTOR_MATHS",), ("-lmvec", "-lm")), ((), ("-lm",))]
+    isas = [("-mavx2",), ()] if _cpu_has("avx2") else [()]
+    sets = [VECTOR_MATHS, ("exp", "log", "pow", "sin", "cos")]
+    candidates = [(isa, fns) for isa in isas for fns in sets] + [((), ())]
     chosen = ((), ("-lm",))
     with tempfile.TemporaryDirectory() as tmp:
-        src = os.path.join(tmp, "probe.c")
-        Path(src).write_text(source([(probe, 8, "probe")]))
-        for flags, libs in candidates:
+        for isa, fns in candidates:
+            x = ca.SX.sym("x", 2)
+            calls = [getattr(ca, "power" if fn == "pow" else fn)(x[0], x[1])
+                     if fn in ("pow", "atan2", "hypot") else getattr(ca, fn)(x[0])
+                     for fn in fns]
+            probe = ca.Function("probe", [x], [ca.vertcat(x[0], *calls)])
+            src = os.path.join(tmp, "probe.c")
+            Path(src).write_text(source([(probe, 8, "probe")]))
+            flags = KERNEL_FLAGS + isa + tuple(f"-DLTD_VM_{fn}" for fn in fns)
+            libs = ("-Wl,-z,defs", "-lmvec", "-lm") if fns else ("-lm",)
             obj, so = os.path.join(tmp, "p.o"), os.path.join(tmp, "p.so")
             ok = all(subprocess.run(cmd, capture_output=True).returncode == 0 for cmd in (
-                [compiler, "-O2", *KERNEL_FLAGS, *flags, "-fPIC", "-c", src, "-o", obj],
+                [compiler, "-O2", *flags, "-fPIC", "-c", src, "-o", obj],
                 [compiler, "-shared", obj, "-o", so, *libs]))
             if ok:
-                chosen = (KERNEL_FLAGS + flags, libs)
+                chosen = (flags, libs)
                 break
     _PROBED[compiler] = chosen
     return chosen

@@ -71,60 +71,7 @@ def smooth_interp(x, xs, ys, width, corners=None):
     strokes): the softplus term of a corner is then built once and reused, which
     halves the exp/log1p evaluations of such pairs without changing any value.
     """
-    xs, ys = _table(xs, ys, "smooth_interp")
-    if not isinstance(x, ca.SX):
-        return _interp_direct(x, xs, ys, width, corners)
-    terms_f, sum_f, inner = _interp_functions(xs.tobytes(), ys.tobytes())
-    if not inner:
-        return sum_f(x, ca.SX(0, 1))
-    # the corner terms and their weighted sum are SX Functions built once per table and
-    # expanded here (in C++, the same operations in the same order as building them
-    # directly): the Python loop over corners ran once per instance before
-    fresh = None
-    terms = []
-    for k, xi in enumerate(inner):
-        term = corners.get(xi) if corners is not None else None
-        if term is None:
-            if fresh is None:
-                fresh = ca.vertsplit(terms_f(x, width))
-            term = fresh[k]
-            if corners is not None:
-                corners[xi] = term
-        terms.append(term)
-    return sum_f(x, ca.vertcat(*terms))
-
-
-def _interp_direct(x, xs, ys, width, corners):
-    slopes = np.diff(ys) / np.diff(xs)
-    f = ys[0] + slopes[0] * (x - xs[0])
-    for xi, ds in zip(xs[1:-1], np.diff(slopes)):
-        if ds != 0.0:
-            if corners is None:
-                term = softplus(x - xi, width)
-            else:
-                term = corners.get(float(xi))
-                if term is None:
-                    term = corners[float(xi)] = softplus(x - xi, width)
-            f = f + ds * term
-    return f
-
-
-@functools.lru_cache(maxsize=256)
-def _interp_functions(xs_bytes, ys_bytes):
-    """(corner terms (x, width) -> vector, weighted sum (x, terms) -> f, corner xs) of one
-    table, the expressions :func:`_interp_direct` builds, as SX Functions (bounded cache
-    keyed by the table's values, so it never grows with the number of models)."""
-    xs, ys = np.frombuffer(xs_bytes), np.frombuffer(ys_bytes)
-    slopes = np.diff(ys) / np.diff(xs)
-    inner = [(float(xi), ds) for xi, ds in zip(xs[1:-1], np.diff(slopes)) if ds != 0.0]
-    x, w = ca.SX.sym("x"), ca.SX.sym("w")
-    T = ca.SX.sym("T", len(inner))
-    terms = ca.Function("corners", [x, w], [ca.vertcat(*[softplus(x - xi, w)
-                                                         for xi, _ in inner])])
-    f = ys[0] + slopes[0] * (x - xs[0])
-    for k, (_, ds) in enumerate(inner):
-        f = f + ds * T[k]
-    return terms, ca.Function("interp", [x, T], [f]), [xi for xi, _ in inner]
+    return _ramp_table(x, xs, ys, width, corners, "softplus", "smooth_interp")
 
 
 def box_interp(x, xs, ys, width, corners=None):
@@ -144,18 +91,72 @@ def box_interp(x, xs, ys, width, corners=None):
     ``corners``: as in :func:`smooth_interp` (terms shared by tables with the same strokes
     and width).
     """
-    xs, ys = _table(xs, ys, "box_interp")
-    slopes = np.diff(ys) / np.diff(xs)
-    f = ys[0] + slopes[0] * (x - xs[0])
-    for xi, ds in zip(xs[1:-1], np.diff(slopes)):
-        if ds == 0.0:
-            continue
-        term = corners.get(("box", float(xi))) if corners is not None else None
+    return _ramp_table(x, xs, ys, width, corners, "box", "box_interp")
+
+
+def _box_ramp(d, width):
+    """The ramp ``max(d, 0)`` averaged over ``[d - width, d + width]``."""
+    u = ca.fmin(ca.fmax(d + width, 0), 2 * width)
+    return u * u / (4 * width) + ca.fmax(d - width, 0)
+
+
+#: the rounded ramp of each table form: ``max(d, 0)`` with its corner smoothed
+RAMPS = {"softplus": softplus, "box": _box_ramp}
+
+
+def _ramp_table(x, xs, ys, width, corners, form, who):
+    """``y0 + s0 (x - x0) + sum_k ds_k ramp(x - x_k, width)`` (the table as a line plus one
+    ramp per corner, the ramp of ``form``).  Corner terms are shared through ``corners``
+    (key: the corner's stroke, with the form for box tables)."""
+    xs, ys = _table(xs, ys, who)
+
+    def key(xi):
+        return xi if form == "softplus" else (form, xi)
+
+    if not isinstance(x, ca.SX):  # numbers, MX: built directly
+        slopes = np.diff(ys) / np.diff(xs)
+        f = ys[0] + slopes[0] * (x - xs[0])
+        for xi, ds in zip(xs[1:-1], np.diff(slopes)):
+            if ds != 0.0:
+                term = corners.get(key(float(xi))) if corners is not None else None
+                if term is None:
+                    term = RAMPS[form](x - float(xi), width)
+                    if corners is not None:
+                        corners[key(float(xi))] = term
+                f = f + ds * term
+        return f
+    terms_f, sum_f, inner = _table_functions(xs.tobytes(), ys.tobytes(), form)
+    if not inner:
+        return sum_f(x, ca.SX(0, 1))
+    # the corner terms and their weighted sum are SX Functions built once per table and
+    # expanded here (in C++, the same operations in the same order as building them
+    # directly): the Python loop over corners ran once per instance before
+    fresh, terms = None, []
+    for k, xi in enumerate(inner):
+        term = corners.get(key(xi)) if corners is not None else None
         if term is None:
-            d = x - float(xi)
-            u = ca.fmin(ca.fmax(d + width, 0), 2 * width)
-            term = u * u / (4 * width) + ca.fmax(d - width, 0)
+            if fresh is None:
+                fresh = ca.vertsplit(terms_f(x, width))
+            term = fresh[k]
             if corners is not None:
-                corners[("box", float(xi))] = term
-        f = f + ds * term
-    return f
+                corners[key(xi)] = term
+        terms.append(term)
+    return sum_f(x, ca.vertcat(*terms))
+
+
+@functools.lru_cache(maxsize=256)
+def _table_functions(xs_bytes, ys_bytes, form):
+    """(corner terms (x, width) -> vector, weighted sum (x, terms) -> f, corner xs) of one
+    table and ramp form, as SX Functions (bounded cache keyed by the table's values, so it
+    never grows with the number of models)."""
+    xs, ys = np.frombuffer(xs_bytes), np.frombuffer(ys_bytes)
+    slopes = np.diff(ys) / np.diff(xs)
+    inner = [(float(xi), ds) for xi, ds in zip(xs[1:-1], np.diff(slopes)) if ds != 0.0]
+    x, w = ca.SX.sym("x"), ca.SX.sym("w")
+    T = ca.SX.sym("T", len(inner))
+    terms = ca.Function("corners", [x, w], [ca.vertcat(*[RAMPS[form](x - xi, w)
+                                                         for xi, _ in inner])])
+    f = ys[0] + slopes[0] * (x - xs[0])
+    for k, (_, ds) in enumerate(inner):
+        f = f + ds * T[k]
+    return terms, ca.Function("interp", [x, T], [f]), [xi for xi, _ in inner]

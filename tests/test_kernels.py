@@ -110,3 +110,16 @@ def test_the_compiled_train_with_kernels_is_the_flat_dae(tmp_path, monkeypatch):
         mask = np.zeros(j_f.shape, dtype=bool)
         mask[sp.row(), sp.get_col()] = True
         assert not np.any((j_f != 0) & ~mask)
+
+
+def test_the_documented_measurements_are_the_benchmarks():
+    """docs/architecture.md's kernel measurements are generated from the committed
+    benchmark output (benchmarks/bench_kernels.py --write-docs), not typed by hand."""
+    import json
+
+    import benchmarks.bench_kernels as bench
+
+    result = json.loads(bench.JSON.read_text())
+    doc = bench.DOCS.read_text()
+    block = doc[doc.index(bench.DOC_BEGIN) + len(bench.DOC_BEGIN):doc.index(bench.DOC_END)]
+    assert block.strip() == bench.docs_block(result).strip()
