@@ -22,6 +22,7 @@ The paper gives neither the grade nor the speed nor the locomotive effort; assum
 import numpy as np
 from ltdmodel.components.consist import load_consist
 from ltdmodel.components.energy import energy_MJ
+from ltdmodel.components.friction_gear import TABLES
 from ltdmodel.components.rigs import DT, TOLERANCES, consist_path, series
 from ltdmodel.components.track import Track
 from ltdmodel.components.train import Train
@@ -36,22 +37,27 @@ T_END = T_APPLY + 200.0
 WAGON = 108
 
 
-def build(gear):
+def build(gear, tables="softplus"):
+    """The study's train; ``tables``: the gears' corner rounding (components.friction_gear,
+    "softplus" or "box")."""
     spec = load_consist(consist_path())
     params = dict(spec.params)
     params.update({"reduction": 50e3, "t_brake": T_APPLY, "effort0": 0.0})
     track = Track([0.0], [GRADE], name="descent")
     return Train(spec.name, spec.vehicles, gear=gear, v0=SPEED_KMH / 3.6, track=track,
-                 params=params, efforts=[(2.0, -1.0)])
+                 params=params, efforts=[(2.0, -1.0)], gear_options={"tables": tables})
 
 
 def add_arguments(p):
     p.add_argument("--gear", choices=("lookup", "wedge"), default="wedge",
                    help="draft gear model (default wedge)")
+    p.add_argument("--tables", choices=tuple(TABLES), default="softplus",
+                   help="corner rounding of the gear tables: softplus (default, the validated "
+                        "runs) or box (O(1) lookups)")
 
 
 def run(args):
-    train = build(args.gear)
+    train = build(args.gear, getattr(args, "tables", "softplus"))
     model = ltd.compile(train)
     t = np.linspace(0.0, T_END, int(round(T_END / DT)) + 1)  # full-braking's sampling
     res = ltd.simulate(model, t, **TOLERANCES)

@@ -42,3 +42,37 @@ def test_cli_full_braking_with_distributed_power_and_box_tables(capsys):
         assert runs["box"][key] == pytest.approx(runs["softplus"][key], rel=5e-3)
     assert main(["run", "full-braking", "--locomotives", "3", "--json", "--no-plots"]) == 2
     assert "--locomotives needs --wagons" in capsys.readouterr().err
+
+
+def test_cycle_braking_tables_option_reaches_every_gear(monkeypatch):
+    """cycle-braking's --tables builds every coupling (wagons' wedge or lookup units and the
+    locomotives' lookup units) with that table rounding; the default is softplus."""
+    import argparse
+
+    from ltdmodel.components.friction_gear import TABLES
+    from ltdmodel.studies import cycle_braking
+
+    import ltdmodel as ltd
+
+    class Built(Exception):
+        pass
+
+    trains = []
+
+    def capture(train):
+        trains.append(train)
+        raise Built
+
+    monkeypatch.setattr(ltd, "compile", capture)
+    parser = argparse.ArgumentParser()
+    cycle_braking.STUDY.add_arguments(parser)
+    for argv, tables in ((["--gear", "lookup", "--tables", "box"], "box"), ([], "softplus")):
+        args = parser.parse_args(argv)
+        args.no_plots = True
+        with pytest.raises(Built):
+            cycle_braking.run(args)
+        couplings = trains[-1].couplings
+        assert len(couplings) == 211
+        assert all(c.interp is TABLES[tables] for c in couplings), argv
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--tables", "cubic"])
