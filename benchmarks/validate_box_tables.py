@@ -1,7 +1,7 @@
 """Can the box-filtered gear tables become the default? (issue 11, item 4)
 
-    PYTHONPATH=. python benchmarks/validate_box_tables.py [--box-scatter 3] [--skip-tests]
-        [--out DIR]
+    PYTHONPATH=. python benchmarks/validate_box_tables.py [--scatter 3] [--scatter-lookup 1]
+        [--skip-tests] [--out DIR]
 
 Reruns, with both table forms (``tables="softplus"``, the default every validated result
 uses, and ``tables="box"``, ltdmodel.smooth.box_interp) in the same run, every result the
@@ -25,8 +25,9 @@ docs state with a tolerance, and judges each against that documented tolerance:
    targets of docs/validation.md ("Against the targets", read from the file); against the
    run-to-run scatter of benchmarks/results/bench_standstill.json (ten softplus runs at
    79.6 + k 1e-5 km/h); the documented finding that the lookup model's maximum is 10-13 %
-   above the wedge's.  ``--box-scatter N`` adds N box runs per gear at k = 1..N, the box
-   form's own scatter;
+   above the wedge's.  ``--scatter N`` (wedge) and ``--scatter-lookup N`` add N runs per
+   table form at k = 1..N, each judged against the pinned file as CI's ``--compare`` would:
+   each form's own run-to-run scatter, measured in the same run;
 4. **cycle braking** (``studies/cycle_braking.run``, its ``--tables`` option): against the
    values of docs/validation.md's table (read from the file; no tolerance is documented,
    so the printed precision, 0.5 kN, and the nearest documented one, full-braking's 2.5 %
@@ -291,27 +292,37 @@ def table3(timing, scatter_n):
             {f: v <= 0.005 for f, v in d.items()},
             "docs/validation.md: distance and time nearly the same for both models")
     scatter = {}
-    if scatter_n:
-        for gear in ("wedge", "lookup"):
-            rs = [runs[(gear, "box")]]
-            for k in range(1, scatter_n + 1):
+    for gear, n in scatter_n.items():
+        file = "full_braking.json" if gear == "wedge" else "full_braking_lookup.json"
+        sp = spread[f"{gear}/new"]
+        scatter[gear] = {"softplus_documented": {
+            "distance_m": [sp["distance_min_m"], sp["distance_max_m"]],
+            "time_s": [sp["time_min_s"], sp["time_max_s"]],
+            "force_kN": [sp["force_min_kN"], sp["force_max_kN"]],
+            "vehicles": sp["vehicles"], "steps": [sp["steps_min"], sp["steps_max"]]}}
+        for form in TABLE_FORMS:
+            rs = [runs[(gear, form)]]
+            for k in range(1, n + 1):
                 tw = time.perf_counter()
-                rs.append(full_braking.run(full_braking_args(gear, "box", 79.6 + k * 1e-5)))
-                timing[f"full-braking {gear} box k={k}"] = time.perf_counter() - tw
-            sp = spread[f"{gear}/new"]
-            scatter[gear] = {
+                rs.append(full_braking.run(full_braking_args(gear, form, 79.6 + k * 1e-5)))
+                timing[f"full-braking {gear} {form} k={k}"] = time.perf_counter() - tw
+            scatter[gear][form] = {
                 "runs": len(rs),
                 **{f"{key}_range": [min(r[key] for r in rs), max(r[key] for r in rs)]
                    for key in full_braking.HEADLINE},
                 "solver_steps_range": [min(r["solver_steps"] for r in rs),
                                        max(r["solver_steps"] for r in rs)],
-                "softplus_documented": {"distance_m": [sp["distance_min_m"], sp["distance_max_m"]],
-                                        "time_s": [sp["time_min_s"], sp["time_max_s"]],
-                                        "force_kN": [sp["force_min_kN"], sp["force_max_kN"]],
-                                        "vehicles": sp["vehicles"],
-                                        "steps": [sp["steps_min"], sp["steps_max"]]},
                 "cases": [{k: r[k] for k in (*full_braking.HEADLINE, "solver_steps",
                                              "wall_time_s", "initial_speed_kmh")} for r in rs]}
+        for k in range(1, n + 1):  # each perturbed run as CI's --compare would judge it
+            pinned_rows(f"Table 3 ({gear}) at 79.6 + {k}e-5 km/h", "pinned ",
+                        {f: scatter[gear][f]["cases"][k] | {"gear": gear, "n_vehicles": 212,
+                                                            "initial_speed_kmh": 79.6}
+                         for f in TABLE_FORMS}, pins[gear],
+                        {key: full_braking.PINNED[key] for key in
+                         ("braking_distance_m", "braking_time_s", "max_coupler_force_kN",
+                          "max_force_vehicle")},
+                        f"docs/results/{file} (PINNED), a run-to-run perturbation")
     return compared, {f"{g} {f}": v for (g, f), v in runs.items()}, scatter
 
 
@@ -408,8 +419,11 @@ def diagnoses():
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--box-scatter", type=int, default=3,
-                   help="extra box full brakes per gear at 79.6 + k 1e-5 km/h (default 3)")
+    p.add_argument("--scatter", type=int, default=3,
+                   help="extra wedge full brakes per table form at 79.6 + k 1e-5 km/h, "
+                        "k = 1..N (default 3)")
+    p.add_argument("--scatter-lookup", type=int, default=1,
+                   help="the same for the lookup gear (default 1)")
     p.add_argument("--skip-tests", action="store_true", help="leave out the pytest part")
     p.add_argument("--out", default=str(OUT))
     args = p.parse_args(argv)
@@ -444,7 +458,8 @@ def main(argv=None):
                 {f: v == "passed" for f, v in vals.items()}, node.split("::")[0], note)
     compared, study_runs = impacts_and_bench(timing)
     loads["after impacts and bench"] = load()
-    c3, t3_runs, scatter = table3(timing, args.box_scatter)
+    c3, t3_runs, scatter = table3(timing, {"wedge": args.scatter,
+                                                   "lookup": args.scatter_lookup})
     compared.update(c3)
     loads["after Table 3"] = load()
     cyc_runs = cycle(timing)
@@ -463,7 +478,7 @@ def main(argv=None):
             "rows": ROWS, "compare": compared, "tests": {
                 f: {k: v for k, v in t.items() if k != "outcomes"} for f, t in tests.items()},
             "studies": {"impacts_and_bench": study_runs, "full_braking": t3_runs,
-                        "box_scatter": scatter, "cycle_braking": cyc_runs},
+                        "scatter": scatter, "cycle_braking": cyc_runs},
             "diagnoses": diag, "all_within": verdict,
             "box_outside": [(r["section"], r["quantity"]) for r in box_fail],
             "softplus_outside": [(r["section"], r["quantity"]) for r in soft_fail]}
@@ -505,18 +520,23 @@ def report(d):
     if notes:
         lines += ["", "notes:"] + [f"  {r['section']} | {r['quantity']}: {r['note']}"
                                    for r in notes]
-    if d["studies"]["box_scatter"]:
-        lines += ["", "box form's own scatter (full brake at 79.6 + k 1e-5 km/h, k = 0..N):"]
-        for g, s in d["studies"]["box_scatter"].items():
+    if d["studies"]["scatter"]:
+        lines += ["", "run-to-run scatter, both forms in this run (full brake at 79.6 + k 1e-5 "
+                  "km/h, k = 0..N), and softplus's documented ten runs (bench_standstill):"]
+        for g, s in d["studies"]["scatter"].items():
+            for f in TABLE_FORMS:
+                r = s[f]
+                lines.append(
+                    f"  {g} {f}: {r['runs']} runs, distance {fmt(r['braking_distance_m_range'])}"
+                    f" m, time {fmt(r['braking_time_s_range'])} s, max force "
+                    f"{fmt(r['max_coupler_force_kN_range'])} kN at vehicles "
+                    f"{sorted({c['max_force_vehicle'] for c in r['cases']})}, steps "
+                    f"{fmt(r['solver_steps_range'])}; forces "
+                    + ", ".join(f"{c['max_coupler_force_kN']:.0f}" for c in r["cases"]))
             sd = s["softplus_documented"]
-            lines.append(
-                f"  {g}: {s['runs']} runs, distance {fmt(s['braking_distance_m_range'])} m, "
-                f"time {fmt(s['braking_time_s_range'])} s, max force "
-                f"{fmt(s['max_coupler_force_kN_range'])} kN at vehicles "
-                f"{sorted({c['max_force_vehicle'] for c in s['cases']})}, steps "
-                f"{fmt(s['solver_steps_range'])}; softplus (documented, 10 runs): "
-                f"{fmt(sd['distance_m'])} m, {fmt(sd['time_s'])} s, {fmt(sd['force_kN'])} kN at "
-                f"{sd['vehicles']}, steps {fmt(sd['steps'])}")
+            lines.append(f"  {g} softplus documented: {fmt(sd['distance_m'])} m, "
+                         f"{fmt(sd['time_s'])} s, {fmt(sd['force_kN'])} kN at {sd['vehicles']}, "
+                         f"steps {fmt(sd['steps'])}")
     bt, dp = d["diagnoses"]["bench_15mm_loading_table_kN"], d["diagnoses"]["dp_trainlined_effort"]
     lines += ["", "diagnoses:",
               f"  MT-2 loading table at {bt['stroke_mm']:g} mm (the 15 mm bench case's largest "
