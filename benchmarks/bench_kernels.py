@@ -277,7 +277,7 @@ def docs_block(r):
         for label in ("cold", "warm"):
             tt = b[f"build_{label}_s"]
             builds.append(f"| {gear}, {tables} | {label} | {sum(tt.values()):.2f} | "
-                          + " | ".join(f"{tt.get(k, float('nan')):.2f}" for k in
+                          + " | ".join(f"{tt[k]:.2f}" if k in tt else "-" for k in
                                        ("train", "compile", "grouping", "kernels",
                                         "integrator")) + " |")
     lines += ["", "| build (212 vehicles) | cache | total (s) | train | compile | grouping | "
