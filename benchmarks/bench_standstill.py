@@ -248,7 +248,8 @@ def main(argv=None):
     ap.add_argument("--speeds", type=int, default=10)
     ap.add_argument("--no-hold", action="store_true")
     ap.add_argument("--append", action="store_true",
-                    help="add these rows to the saved JSON (e.g. the reference law later)")
+                    help="add these rows to the saved JSON (e.g. the reference law later), "
+                         "replacing its rows of the same laws and gears")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--write-docs", action="store_true",
                     help="only regenerate docs/validation.md's block from the saved JSON")
@@ -259,8 +260,11 @@ def main(argv=None):
     t = np.linspace(0.0, T_END, int(round(T_END / DT)) + 1)
     result = {"date": time.strftime("%Y-%m-%d %H:%M"), "load_start": os.getloadavg()[0],
               "brake": [], "spread": {}, "hold": []}
-    if args.append:
+    if args.append:  # keep the saved rows, except those of the laws and gears rerun now
         result = json.loads((args.out / "bench_standstill.json").read_text())
+        rerun = {(g, law) for g in args.gears.split(",") for law in args.laws.split(",")}
+        if args.speeds:
+            result["brake"] = [r for r in result["brake"] if (r["gear"], r["law"]) not in rerun]
     speeds = [round(BASE_SPEED + k * SPEED_STEP, 5) for k in range(args.speeds)]
     for law in args.laws.split(",") if args.speeds else ():
         for gear in args.gears.split(","):
