@@ -38,7 +38,7 @@ from ltdmodel.components.train import Train
 from ltdmodel.studies.full_braking import DT, T_END, TOLERANCES, analyse, build_train, consist_path
 
 import ltdmodel as ltd
-from ltdmodel.simulate import integrator
+from ltdmodel.simulate import integrator, live_stats
 
 OUT = Path(__file__).parent / "results"
 #: the shoe-friction law's speed width (m/s): ``new`` is main's default, ``old`` the one
@@ -66,7 +66,7 @@ def watched(model, t, params=None, initial=None, **opts):
     while worker.is_alive():
         worker.join(0.002)
         try:
-            s = F.stats()
+            s = live_stats(F)
             hist.append((float(s["tcur"]), int(s["nsteps"])))
         except (RuntimeError, KeyError):
             pass

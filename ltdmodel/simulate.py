@@ -391,13 +391,29 @@ class _Run:
             self.out[name] = flat.reshape(F.size_out(i), order="F")
 
     def __call__(self):
-        self.ev()
+        _RUNNING[id(self.F)] = self
+        try:
+            self.ev()
+        finally:
+            _RUNNING.pop(id(self.F), None)
         if self.buf.ret() != 0:
             self.F(**self.args)  # raises with the message (and statistics) of the failure
             raise RuntimeError("the integrator failed (no message)")
 
     def stats(self):
         return self.buf.stats()
+
+
+#: integrator Function id -> its run in progress (:func:`live_stats`)
+_RUNNING = {}
+
+
+def live_stats(F):
+    """IDAS's statistics (``tcur``, ``nsteps``, ...) of the integrator ``F`` while
+    :func:`simulate` runs it in another thread (the run evaluates ``F`` through a buffer
+    whose statistics are its own), else ``F.stats()`` of its last plain call."""
+    run = _RUNNING.get(id(F))
+    return run.stats() if run is not None else F.stats()
 
 
 def _stats(s, timing=False):

@@ -256,6 +256,31 @@ def test_progress_bar_does_not_change_the_run():
     assert a.stats == b.stats
 
 
+def test_a_running_simulation_reports_its_progress():
+    """live_stats reads IDAS's statistics of a run in progress in another thread (simulate
+    evaluates the integrator through a buffer with statistics of its own): they grow
+    while it runs and end below the statistics the result reports."""
+    import threading
+
+    from ltdmodel.simulate import integrator, live_stats
+
+    model = ltd.compile(two_masses())
+    t = np.linspace(0, 200.0, 20001)
+    F = integrator(model, t, codegen=False, **TIGHT)
+    box, seen = {}, []
+    worker = threading.Thread(target=lambda: box.setdefault(
+        "res", ltd.simulate(model, t, codegen=False, **TIGHT)))
+    worker.start()
+    while worker.is_alive():
+        try:
+            seen.append(int(live_stats(F)["nsteps"]))
+        except (RuntimeError, KeyError):  # not started yet, or finished
+            pass
+        worker.join(0.0005)
+    final = box["res"].stats["nsteps"]
+    assert seen and seen == sorted(seen) and 0 < seen[len(seen) // 2] < final
+
+
 def test_trajectory_does_not_depend_on_the_output_grid():
     # IDAS would take 0.001 of the first output interval as its first step; simulate fixes
     # it from the time span, so a finer grid only samples the same trajectory
