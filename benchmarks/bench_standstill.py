@@ -265,6 +265,8 @@ def main(argv=None):
         rerun = {(g, law) for g in args.gears.split(",") for law in args.laws.split(",")}
         if args.speeds:
             result["brake"] = [r for r in result["brake"] if (r["gear"], r["law"]) not in rerun]
+            if "new" in args.laws.split(","):  # the present law's date is the run's
+                result["date"] = time.strftime("%Y-%m-%d %H:%M")
     speeds = [round(BASE_SPEED + k * SPEED_STEP, 5) for k in range(args.speeds)]
     for law in args.laws.split(",") if args.speeds else ():
         for gear in args.gears.split(","):

@@ -177,8 +177,8 @@ def prepare(args):
 #: docs/validation.md (benchmarks/bench_standstill.py: ten initial speeds 79.6 + k 1e-5 km/h,
 #: the perturbation a platform's rounding or another residual backend amounts to): distance
 #: and time moved by less than 0.02 %, so 0.5 % (about 5 m and 0.4 s) only catches a change
-#: of a Table 3 row; the wedge's maximum force spread over up to 1.7 % (1,604-1,632 kN with
-#: the former brake law, 1,608-1,617 kN now) at vehicles 73-80, so 2.5 % and +-5 vehicles;
+#: of a Table 3 row; the wedge's maximum force spreads over about 2 % of its level at a few
+#: neighbouring front-half vehicles (the generated table there), so 2.5 % and +-5 vehicles;
 #: the middle-rear peak (vehicle ~155) taking over is a change of the headline and fails.
 PINNED = {
     "gear": ("abs", 0), "initial_speed_kmh": ("abs", 0), "n_vehicles": ("abs", 0),
