@@ -241,23 +241,23 @@ def _kernel_functions(model, key, compiler, flags, tmp):
 
     vec_flags, libs = kernels.vector_flags(compiler)
     program = _program(model)
-    found = {}  # (group name, kind) -> (f, n, C name)
-
-    def record(g, kind, f):
-        try:
-            kernels.body(f, g.n)  # raises Unsupported for calls and unknown operations
-        except kernels.Unsupported:
-            return None
-        # inputs gathered from the same position for every instance: loop invariants
-        uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
-        found[(g.name, kind)] = (f, kernels.lanes(g.n), f"ltd{key}_{g.name}_{kind}", uniform)
-        return None
-
-    def placeholder(values):
-        return [ca.MX(sp) for sp in program.sparsity]
-
-    # which templates the kernels evaluate, and which Jacobian inputs
-    _grouped_functions(model, kernel=record, chain=placeholder)
+    # what the kernels evaluate: every template in daeF; in jacF the templates with a
+    # derivative as outputs and Jacobian values together (GroupedDAE.expressions)
+    found = {}  # (group name, kind) -> (f, lanes, C name, uniform inputs)
+    for gi, g in enumerate(model.grouped.groups):
+        var = program.var[gi]
+        for kind, f in (("res", g.template),
+                        ("valjac", g.value_and_jacobian(var) if var else None)):
+            if f is None or not g.n_in:
+                continue
+            try:
+                kernels.body(f, g.n)  # raises Unsupported for calls and unknown operations
+            except kernels.Unsupported:
+                continue
+            # inputs gathered from the same position for every instance: loop invariants
+            uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
+            found[(g.name, kind)] = (f, kernels.lanes(g.n), f"ltd{key}_{g.name}_{kind}",
+                                     uniform)
     src = Path(tmp) / "kernels.c"
     chain_name = f"ltd{key}_chain"
     src.write_text(kernels.source(list(found.values()))

@@ -25,7 +25,7 @@ same order per element, so the two residuals agree to rounding (tests/test_group
 """
 
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -44,18 +44,26 @@ class Group:
     base: int  # W index of the first output (outputs: n_out x n_inst, column-major)
     level: int
 
+    def _derivative(self, var):
+        """(input, outputs, d outputs / d input[var]) of the template as SX, built once
+        per ``var``."""
+        cache = self.__dict__.setdefault("_der", {})
+        if var not in cache:
+            x = self.template.sx_in(0)
+            out = self.template.call([x])[0]
+            cache[var] = (x, out, ca.jacobian(out, x[list(var)]))
+        return cache[var]
+
     def jacobian_template(self, var):
         """``(J, sparsity)``: the Function of the template's input giving the nonzeros of
         ``d out / d in[var]`` (column-major), and their sparsity (built once per ``var``,
         the positions of the inputs that depend on the unknowns)."""
         cache = self.__dict__.setdefault("_jac", {})
         if var not in cache:
-            x = self.template.sx_in(0)
-            out = self.template.call([x])[0]
-            Jt = ca.jacobian(out, x[list(var)])
+            x, _, jt = self._derivative(var)
             cache[var] = (ca.Function(f"j{self.template.name()}", [x],
-                                      [Jt.get_nz(False, slice(None))], ["in"], ["jac"]),
-                          Jt.sparsity())
+                                      [jt.get_nz(False, slice(None))], ["in"], ["jac"]),
+                          jt.sparsity())
         return cache[var]
 
     def value_and_jacobian(self, var):
@@ -63,9 +71,7 @@ class Group:
         nonzeros of :meth:`jacobian_template` (one expression graph, built once)."""
         cache = self.__dict__.setdefault("_valjac", {})
         if var not in cache:
-            x = self.template.sx_in(0)
-            out = self.template.call([x])[0]
-            jt = ca.jacobian(out, x[list(var)])
+            x, out, jt = self._derivative(var)
             cache[var] = ca.Function(f"vj{self.template.name()}", [x], [ca.vertcat(
                 out, ca.vec(jt.get_nz(False, slice(None))))], ["in"], ["out"])
         return cache[var]
@@ -108,14 +114,13 @@ class GroupedDAE:
         """The chain rule of :meth:`expressions` as index arrays (:class:`JacobianProgram`):
         the Jacobian ``J = diag(row_scale) d[ode; alg] / d[xs; z]`` (``x = x_scale * xs``)
         from the values of the templates' Jacobians, with no sparse matrix algebra at run
-        time.  Cached per scaling."""
-        key = (np.asarray(x_scale, dtype=float).tobytes(),
-               np.asarray(row_scale, dtype=float).tobytes())
-        cache = self.__dict__.setdefault("_programs", {})
-        if key not in cache:
-            cache[key] = _jacobian_program(self, np.asarray(x_scale, dtype=float),
-                                           np.asarray(row_scale, dtype=float))
-        return cache[key]
+        time.  The structure is built once; a scaling only fills ``start`` and ``scale``."""
+        if "_program" not in self.__dict__:
+            self._program = _jacobian_program(self)
+        s = self._program
+        return replace(
+            s, start=np.concatenate([np.asarray(x_scale, dtype=float), np.ones(self.nz)]),
+            scale=[np.asarray(row_scale, dtype=float)[r] for r in s.row])
 
     def expressions(self, x, z, p, t, jacobian=False, x_scale=None, kernel=None, chain=None):
         """``(ode, alg)`` as MX expressions of the MX vectors x, z, p and scalar t; with
@@ -144,7 +149,7 @@ class GroupedDAE:
             sc = np.ones(self.nx) if x_scale is None else np.asarray(x_scale, dtype=float)
             D = ca.MX(ca.vertcat(ca.DM(ca.Sparsity.diag(nxz), np.concatenate(
                 [sc, np.ones(self.nz)])), ca.DM(W.numel() - nxz, nxz)))
-            program = self.jacobian_program(sc, np.ones(nxz)) if chain else None
+            var_of = self.jacobian_program(sc, np.ones(nxz)).var if chain else None
             values = []
 
         def mapped(g, f, kind):
@@ -165,7 +170,7 @@ class GroupedDAE:
             parts, dparts = [], []
             for gi in level:
                 g = self.groups[gi]
-                var = program.var[gi] if chain else None
+                var = var_of[gi] if chain else None
                 if var:
                     # outputs and Jacobian values from one function: the Jacobian repeats
                     # the outputs' operations, so the outputs come (almost) for free
@@ -219,16 +224,18 @@ class JacobianProgram:
     * ``B[n0 + t] = sum(A[ia[j]] * B[ib[j]] for j in range(ptr[t], ptr[t+1]))``: the
       nonzeros of each group output's derivative row, level after level;
     * block ``k`` of ``J`` (ode/x, alg/x, ode/z, alg/z) has the nonzeros
-      ``B[take[k]] * scale[k]``, in the order of ``sparsity[k]``."""
+      ``B[take[k]] * scale[k]``, in the order of ``sparsity[k]`` (``scale[k]``: the row
+      scale of each nonzero's row ``row[k]`` of ``[ode; alg]``)."""
 
     var: dict  # group index -> template inputs differentiated (empty: none)
-    start: np.ndarray
     ptr: np.ndarray
     ia: np.ndarray
     ib: np.ndarray
     sparsity: list
     take: list
-    scale: list
+    row: list
+    start: np.ndarray = None
+    scale: list = None
 
     @property
     def n_values(self):
@@ -239,10 +246,13 @@ class JacobianProgram:
         return self.start.size + self.ptr.size - 1
 
 
-def _jacobian_program(dae, x_scale, row_scale):
+def _jacobian_program(dae):
+    """The scaling-free structure of :class:`JacobianProgram` (``start`` and ``scale``
+    are filled by :meth:`GroupedDAE.jacobian_program`)."""
+
+
     nx, nz = dae.nx, dae.nz
     nxz = nx + nz
-    start = np.concatenate([x_scale, np.ones(nz)])
     rows = {w: ((w, w),) for w in range(nxz)}  # W position -> ((column, B index), ...)
     ptr, ia, ib = [0], [], []
     nbuf, offset, var_of = nxz, 0, {}
@@ -275,7 +285,7 @@ def _jacobian_program(dae, x_scale, row_scale):
             offset += nnz * g.n
         rows.update(new)
     final = list(dae.ode_index) + list(dae.alg_index)
-    blocks = {k: ([], [], [], []) for k in range(4)}  # rows, cols, B index, scale
+    blocks = {k: ([], [], [], []) for k in range(4)}  # rows, cols, B index, final row
     for i, w in enumerate(final):
         for col, b in rows.get(int(w), ()):
             k = (0 if i < nx else 1) + (0 if col < nx else 2)
@@ -283,18 +293,18 @@ def _jacobian_program(dae, x_scale, row_scale):
             rr.append(i if i < nx else i - nx)
             cc.append(col if col < nx else col - nx)
             bb.append(b)
-            ss.append(row_scale[i])
+            ss.append(i)
     shapes = [(nx, nx), (nz, nx), (nx, nz), (nz, nz)]
-    sparsity, take, scale = [], [], []
+    sparsity, take, row = [], [], []
     for k in range(4):
         rr, cc, bb, ss = (np.array(v) for v in blocks[k])
         order = np.lexsort((rr, cc)) if rr.size else np.array([], dtype=int)  # column-major
         sp = ca.Sparsity.triplet(*shapes[k], rr[order].tolist(), cc[order].tolist())
         sparsity.append(sp)
         take.append(bb[order].astype(int) if rr.size else np.array([], dtype=int))
-        scale.append(ss[order].astype(float) if rr.size else np.array([]))
-    return JacobianProgram(var_of, start, np.array(ptr), np.array(ia, dtype=int),
-                           np.array(ib, dtype=int), sparsity, take, scale)
+        row.append(ss[order].astype(int) if rr.size else np.array([], dtype=int))
+    return JacobianProgram(var_of, np.array(ptr), np.array(ia, dtype=int),
+                           np.array(ib, dtype=int), sparsity, take, row)
 
 
 def _signature(f):
