@@ -5,9 +5,10 @@ The study (studies/brake_timing.py, its documented settings) makes 17 plain runs
 baseline and the 4 x 4 grid; one more re-runs the optimum) and, in the verified run, 14
 runs with forward sensitivities of the KS peak force and the distance w.r.t. the two lags
 (IPOPT's evaluations).  Here: one plain run with the compiled grouped kernels and one with
-the SX virtual machine (the old default), and one forward-sensitivity run (which integrates
-the flat SX in the virtual machine on both paths), at the study's settings; the step
-counts are printed next to every time.  Shared 2-core machine: the load is printed.
+the SX virtual machine (the old default), and the forward-sensitivity run (on the
+compiled library of ltdmodel.codegen.sensitivity_dae_function; ``--vm`` adds the same run
+on the SX virtual machine, the former path), at the study's settings; the step counts are
+printed next to every time.  Shared 2-core machine: the load is printed.
 
     PYTHONPATH=. python benchmarks/bench_brake_timing_eval.py \\
         [--out benchmarks/results/bench_brake_timing_eval.txt]
@@ -30,6 +31,9 @@ SENS_RUNS = 14  # IPOPT's evaluations in the verified run (docs/optimisation.md)
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="benchmarks/results/bench_brake_timing_eval.txt")
+    ap.add_argument("--vm", action="store_true",
+                    help="also the forward sensitivities on the SX virtual machine "
+                         "(about 15 min)")
     args = ap.parse_args(argv)
     lines = []
 
@@ -53,14 +57,24 @@ def main(argv=None):
     names = train.coupling_force_names()
     scale = 1.6e6
     f = bt.Objective(model, names, scale, T_END, bt.gradient_tolerances())
-    t0 = time.perf_counter()
-    s = sensitivities(model, f.t, f.outputs, list(bt.LAGS),
-                      values={"slave_lag": 2.0, "tail_lag": 5.0}, method="forward", **f.opts)
-    t_sens = time.perf_counter() - t0
-    say(f"  forward sensitivities, 2 lags, {f.opts} [SX VM, flat]: {t_sens:.2f} s "
-        f"({s.stats.get('nsteps')} steps; the integrator's build included, as on IPOPT's "
-        "first evaluation)")
+    sens = {}
+    for cg in (None, False) if args.vm else (None,):
+        for build in (True, False):  # the first includes the library's build (cold cache)
+            if cg is False and not build:
+                continue  # the virtual machine builds nothing worth a second run
+            t0 = time.perf_counter()
+            s = sensitivities(model, f.t, f.outputs, list(bt.LAGS),
+                              values={"slave_lag": 2.0, "tail_lag": 5.0}, method="forward",
+                              codegen=cg, **f.opts)
+            t_sens = time.perf_counter() - t0
+            what = "build included" if build else "library cached"
+            say(f"  forward sensitivities, 2 lags, {f.opts} [{s.stats['backend']}, {what}]: "
+                f"{t_sens:.2f} s ({s.stats.get('nsteps')} steps), gradients "
+                + ", ".join(f"{o}: " + ", ".join(f"{v:.6g}" for v in s.gradient(o).values())
+                            for o in s.outputs))
+            sens[s.stats["backend"]] = t_sens
     for backend, (t_plain, _) in plain.items():
+        t_sens = sens.get(backend, sens["C grouped"])
         total = PLAIN_RUNS * t_plain + SENS_RUNS * t_sens
         say(f"  projection with plain runs on [{backend}]: {PLAIN_RUNS} x {t_plain:.1f} s + "
             f"{SENS_RUNS} x {t_sens:.1f} s = {total / 60:.1f} min (target <= 20 min)")

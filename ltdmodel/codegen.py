@@ -51,8 +51,13 @@ import numpy as np
 
 #: version of the generated layout, part of the cache key
 LAYOUT = 11
+#: version of the sensitivity libraries' layout, part of their cache key
+SENSITIVITY_LAYOUT = 7
 #: compiler flags of the grouped layout
 GROUPED_FLAGS = ("-O2", "-fno-semantic-interposition")
+#: compiler flags of the CasADi-generated part of a sensitivity library (the kernels keep
+#: GROUPED_FLAGS): its derivative functions are several MB of C
+SENSITIVITY_FLAGS = ("-O1",)
 #: default compiler flags: -O1 compiles ~2x faster than -O2 and runs within ~5 %
 FLAGS = ("-O1",)
 #: default largest number of SX instructions per generated C function
@@ -154,6 +159,29 @@ def _failure(compiler, proc):
                                                              "no output")
 
 
+def _compile_parallel(compiler, flags, sources):
+    """Object files of the C ``sources``, compiled as many at a time as there are CPUs;
+    raises :class:`CompileFailed` with the compiler's message."""
+    pending, running, objects = list(sources), [], []
+    width = max(1, os.cpu_count() or 1)
+    while pending or running:
+        while pending and len(running) < width:
+            src = pending.pop(0)
+            obj = src[:-2] + ".o"
+            objects.append(obj)
+            running.append(subprocess.Popen([compiler, *flags, "-fPIC", "-c", src, "-o", obj],
+                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                            text=True))
+        proc = running.pop(0)
+        out, err = proc.communicate()
+        if proc.returncode != 0:
+            for p in running:
+                p.kill()
+            raise CompileFailed(_failure(compiler, subprocess.CompletedProcess(
+                proc.args, proc.returncode, out, err)))
+    return objects
+
+
 def _build(key, functions, compiler, flags, directory):
     """Compile ``functions(tmp)`` into ``ltd_<key>.so`` unless it is cached; returns
     (external 'dae' Function or None, what happened).  ``functions(tmp)`` returns the
@@ -178,16 +206,23 @@ def _build(key, functions, compiler, flags, directory):
         directory.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=directory) as tmp:
             fs, objects, libs = functions(tmp)
-            cg = ca.CodeGenerator(f"ltd_{key}.c", {"with_header": False})
-            for k, f in enumerate(fs):
-                # the oracle's Jacobian sparsity goes into the library, or the integrator
-                # would take an external's as dense (quadratic in the states to build)
-                cg.add(f, k == 0)
-            src = cg.generate(tmp + os.sep)
+            # one C file for the Functions, and one of its own for each list among them
+            # (large ones, compiled in parallel)
+            files = [[f for f in fs if not isinstance(f, list)]]
+            files += [f for f in fs if isinstance(f, list)]
+            sources = []
+            for i, group in enumerate(files):
+                cg = ca.CodeGenerator(f"ltd_{key}_{i}.c", {"with_header": False})
+                for k, f in enumerate(group):
+                    # the oracle's Jacobian sparsity goes into the library, or the
+                    # integrator would take an external's as dense (quadratic in the states)
+                    cg.add(f, i == 0 and k == 0)
+                sources.append(cg.generate(tmp + os.sep))
             out = Path(tmp) / lib.name
             stats["compiles"] += 1
-            proc = subprocess.run([compiler, *flags, "-fPIC", "-shared", src, *objects,
-                                   "-o", str(out), *libs], capture_output=True, text=True)
+            objects = _compile_parallel(compiler, flags, sources) + list(objects)
+            proc = subprocess.run([compiler, "-shared", *objects, "-o", str(out), *libs],
+                                  capture_output=True, text=True)
             if proc.returncode != 0 or not out.exists():
                 stats["failures"] += 1
                 return None, _failure(compiler, proc)
@@ -233,10 +268,12 @@ def _grouped_functions(model, kernel=None, chain=None):
     return dae, daeF, jacF
 
 
-def _kernel_functions(model, key, compiler, flags, tmp):
+def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None):
     """The grouped functions with every template it can write evaluated by a vectorised
     kernel (:mod:`ltdmodel.kernels`), the kernels compiled into an object file of
-    ``tmp``: returns (Functions, [object file], link libraries)."""
+    ``tmp``: returns (Functions, [object file], link libraries).  ``derivatives``: "fwd1"
+    or "adj1", the residual's kernels also with that directional derivative (for
+    sensitivities, :func:`ltdmodel.kernels.derivative_kernels`)."""
     from . import kernels
 
     vec_flags, libs = kernels.vector_flags(compiler)
@@ -260,7 +297,9 @@ def _kernel_functions(model, key, compiler, flags, tmp):
                                      uniform)
     src = Path(tmp) / "kernels.c"
     chain_name = f"ltd{key}_chain"
-    src.write_text(kernels.source(list(found.values()))
+    with_derivatives = {v[2] for (_, kind), v in found.items()
+                        if derivatives and kind == "res"}
+    src.write_text(kernels.source(list(found.values()), with_derivatives, (derivatives,))
                    + kernels.chain_source(program, chain_name))
     obj, so = Path(tmp) / "kernels.o", Path(tmp) / "kernels.so"
     for cmd in ([compiler, *flags, *vec_flags, "-fPIC", "-c", str(src), "-o", str(obj)],
@@ -300,6 +339,67 @@ def grouped_dae_function(model, *, compiler="gcc", flags=GROUPED_FLAGS, director
         return f, (why + "; " + describe(compiler) if f is not None else why)
     return _build(key, lambda tmp: (_grouped_functions(model), [], ["-lm"]), compiler, flags,
                   directory)
+
+
+def _in_scaled_parameters(model, daeF, jacF, quad, pnom, n_extra):
+    """dae, daeF and jacF of the integrator that :mod:`ltdmodel.sensitivity` builds: its
+    parameter input ``P = [p / pnom; extras]`` (the model's parameters divided by their
+    nominal values, then the outputs' own constants) and the quadratures
+    ``quad(xs, z, P, t)`` (an SX Function, or None) as the oracle's ``quad`` output."""
+    t, x, z, P, u = (ca.MX.sym(n, s) for n, s in
+                     zip(_IN, (1, model.nx, model.nz, model.np + n_extra, 0)))
+    p = P[:model.np] * ca.DM(pnom)
+    ode, alg = daeF(t, x, z, p, u)
+    q = quad(x, z, P, t) if quad is not None else ca.MX(0, 1)
+    dae = ca.Function("dae", [t, x, z, P, u], [ode, alg, q, ca.MX(0, 1)], ca.dyn_in(),
+                      ca.dyn_out())
+    dF = ca.Function("daeF", [t, x, z, P, u], [ode, alg], _IN, ["ode", "alg"])
+    jF = ca.Function("jacF", [t, x, z, P, u], jacF(t, x, z, p, u), _IN,
+                     [s.replace(":", "_") for s in _JAC])
+    return dae, dF, jF
+
+
+def sensitivity_dae_function(model, quad, pnom, n_extra, method, *, compiler="gcc",
+                             flags=SENSITIVITY_FLAGS, directory=None):
+    """The compiled oracle of a sensitivity integrator (:func:`_in_scaled_parameters`):
+    the residual and its Jacobian from the vectorised kernels, as for a simulation, and
+    the derivatives IDAS's forward sensitivities and adjoints ask for (``fwd1_dae``,
+    ``adj1_dae``, ``fwd1_daeF``, ``adj1_daeF``: CasADi's names of an external's
+    directional derivatives) generated by CasADi from the grouped model in its ``map``
+    layout (the templates' own forward and reverse derivatives mapped over their
+    instances).  Cached on disk like the simulation's library, keyed also by the
+    quadratures and the parameters' nominal values.  Returns (Function or None, reason)."""
+    if not compiler_available(compiler):
+        stats["failures"] += 1
+        return None, f"no C compiler '{compiler}' found"
+    h = hashlib.sha256(grouped_key(model, compiler).encode())
+    h.update(repr(tuple(flags)).encode())
+    h.update(np.asarray(pnom, dtype=float).tobytes())
+    h.update(repr(("sensitivity", SENSITIVITY_LAYOUT, n_extra, method)).encode())
+    if quad is not None:
+        h.update(quad.serialize().encode())
+    key = h.hexdigest()[:24]
+
+    def functions(tmp):
+        (_, daeF, jacF), objects, libs = _kernel_functions(
+            model, key, compiler, GROUPED_FLAGS, tmp,
+            derivatives="fwd1" if method == "forward" else "adj1")
+        dae, dF, jF = _in_scaled_parameters(model, daeF, jacF, quad, pnom, n_extra)
+        fs = [dae, dF, jF]
+        if quad is not None:  # IDAS's quadF, without the residual
+            t, x, z, P, u = dae.mx_in()  # a call of ``quad``: generated once
+            fs.append(ca.Function("quadF", [t, x, z, P, u], [quad(x, z, P, t)], _IN,
+                                  ["quad"]))
+        if method == "forward":  # what IDAS asks the library for (measured)
+            derivatives = [dF.forward(1)] + ([fs[-1].forward(1)] if quad is not None else [])
+        else:
+            derivatives = [dae.reverse(1)]
+        return fs + [[d] for d in derivatives], objects, libs
+
+    from .kernels import describe
+
+    f, why = _build(key, functions, compiler, flags, directory)
+    return f, (why + "; " + describe(compiler) if f is not None else why)
 
 
 def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):

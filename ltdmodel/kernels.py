@@ -87,17 +87,23 @@ def body(f, n, x="x", y="y", uniform=()):
     inputs ``x[k*n + c]``; raises :class:`Unsupported` for an operation this module does
     not write (calls included).  ``uniform``: inputs equal for every instance (parameters
     shared by the group, time), read from instance 0, so the compiler hoists what depends
-    only on them out of the loop: evaluated once per call, not once per instance."""
+    only on them out of the loop: evaluated once per call, not once per instance.
+    ``x`` may also be a list of (array name, count): the input read from several arrays
+    of that layout in turn (a derivative kernel's nominal inputs, then its seeds)."""
     if f.n_in() != 1 or f.n_out() != 1 or not f.sparsity_in(0).is_dense() \
             or not f.sparsity_out(0).is_dense():
         raise Unsupported(f"{f.name()}: one dense input and one dense output expected")
+    where = []  # input index -> (array, index in it)
+    for name, count in ([(x, f.nnz_in(0))] if isinstance(x, str) else x):
+        where += [(name, j) for j in range(count)]
     lines, used = [], set()
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         i, o = f.instruction_input(k), f.instruction_output(k)
         if op == ca.OP_INPUT:
-            at = f"{i[1] * n}" if i[1] in uniform else f"{i[1] * n} + c"
-            lines.append(f"w{o[0]} = {x}[{at}];")
+            arr, j = where[i[1]]
+            at = f"{j * n}" if i[1] in uniform else f"{j * n} + c"
+            lines.append(f"w{o[0]} = {arr}[{at}];")
         elif op == ca.OP_OUTPUT:
             lines.append(f"{y}[{o[1] * n} + c] = w{i[0]};")
         elif op == ca.OP_CONST:
@@ -164,6 +170,69 @@ int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_re
 """
 
 
+_DERIVATIVE = """
+static const casadi_int {name}_s_x[3] = {{{n}, {n_x}, 1}};
+static const casadi_int {name}_s_y[3] = {{{n}, {n_y}, 1}};
+static const casadi_int {name}_s_s[3] = {{{n}, {n_s}, 1}};
+static const casadi_int {name}_s_r[3] = {{{n}, {n_r}, 1}};
+casadi_int {name}_n_in(void) {{ return 3; }}
+casadi_int {name}_n_out(void) {{ return 1; }}
+const casadi_int* {name}_sparsity_in(casadi_int i) {{
+  return i == 0 ? {name}_s_x : i == 1 ? {name}_s_y : i == 2 ? {name}_s_s : 0;
+}}
+const casadi_int* {name}_sparsity_out(casadi_int i) {{ return i == 0 ? {name}_s_r : 0; }}
+int {name}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
+                casadi_int* sz_w) {{
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = {n_zero};
+  return 0;
+}}
+int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
+           int mem) {{
+  const casadi_real* restrict x;
+  const casadi_real* restrict s;
+  casadi_real* restrict y = res[0];
+  casadi_int c;
+  if (!y) return 0;
+  /* a null argument is zero (CasADi's convention) */
+  if (!arg[0] || !arg[2]) for (c = 0; c < {n_zero}; ++c) w[c] = 0;
+  x = arg[0] ? arg[0] : w;
+  s = arg[2] ? arg[2] : w;
+  #pragma omp simd
+  for (c = 0; c < {n}; ++c) {{
+    {decl}
+      {stmts}
+  }}
+  return 0;
+}}
+"""
+
+
+def derivative_kernels(f, n, name, uniform=(), kinds=("fwd1", "adj1")):
+    """C of ``fwd1_NAME`` and ``adj1_NAME``: the forward and reverse directional
+    derivatives of the kernel ``NAME`` of ``f`` over ``n`` lanes, under the names and
+    with the signature (inputs: nominal input, nominal output, seed; output: the
+    sensitivity) by which CasADi finds an external's derivatives, so that CasADi's
+    algorithmic differentiation of an MX graph calling the kernel calls these vectorised
+    loops too.  Each is the body of an SX Function of ``[input; seed]`` per instance."""
+    x = f.sx_in(0)
+    out = f.call([x])[0]
+    n_x, n_y = f.nnz_in(0), f.nnz_out(0)
+    parts = []
+    for kind, n_s, n_r in [k for k in (("fwd1", n_x, n_y), ("adj1", n_y, n_x))
+                           if k[0] in kinds]:
+        seed = ca.SX.sym("s", n_s)
+        sens = ca.jtimes(out, x, seed, kind == "adj1")
+        g = ca.Function(f"{kind}_{f.name()}", [ca.vertcat(x, seed)], [sens])
+        decl, lines = body(g, n, x=[("x", n_x), ("s", n_s)], uniform=uniform)
+        parts.append(_DERIVATIVE.format(name=f"{kind}_{name}", n=n, n_x=n_x, n_y=n_y,
+                                        n_s=n_s, n_r=n_r, n_zero=n * max(n_x, n_s),
+                                        decl=decl, stmts="\n      ".join(lines)))
+    return "".join(parts)
+
+
 def jacobian_sparsity(f, n):
     """The sparsity of d out / d in of ``f`` mapped over ``n`` instances in the kernel's
     layout (entry ``(r*n + c, k*n + c)`` where the template's output r depends on its
@@ -177,16 +246,20 @@ def jacobian_sparsity(f, n):
     return ca.Sparsity.triplet(f.nnz_out(0) * n, f.nnz_in(0) * n, rows, cols)
 
 
-def source(kernels):
+def source(kernels, derivatives=(), kinds=("fwd1", "adj1")):
     """One C file of several kernels: ``kernels`` is a list of (f, n, name) or (f, n,
-    name, uniform inputs)."""
+    name, uniform inputs); ``derivatives``: the names of those to write with their
+    :func:`derivative_kernels` of ``kinds``."""
     parts = [PRELUDE, declarations()]
     for f, n, name, *uniform in kernels:
-        decl, lines = body(f, n, uniform=set(uniform[0]) if uniform else ())
+        uniform = set(uniform[0]) if uniform else ()
+        decl, lines = body(f, n, uniform=uniform)
         jac = ", ".join(map(str, jacobian_sparsity(f, n).compress()))
         parts.append(_TEMPLATE.format(name=name, n=n, n_in=f.nnz_in(0),
                                       n_out=f.nnz_out(0), decl=decl, jac=jac,
                                       stmts="\n      ".join(lines)))
+        if name in derivatives:
+            parts.append(derivative_kernels(f, n, name, uniform, kinds))
     return "".join(parts)
 
 

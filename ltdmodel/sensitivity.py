@@ -270,7 +270,39 @@ class _Plan:
     """What one cache entry holds: the integrator(s) and the helpers of the outputs."""
 
 
-def _build(model, specs, idx, method, t0, tf, opts):
+def _oracle(model, d, pnom, n_extra, method, codegen):
+    """``(oracle, info)``: the DAE of the sensitivity integrator, compiled
+    (:func:`ltdmodel.codegen.sensitivity_dae_function`: the simulation's kernels and
+    CasADi-generated directional derivatives) when ``codegen`` allows it and the compiler
+    works, else the SX dict ``d`` for the virtual machine; logged as simulate's choice."""
+    from . import codegen as cgmod
+    from .simulate import _use_codegen, log
+
+    cg = _use_codegen(model, codegen)
+    if cg is None:
+        why = ("codegen=False" if codegen is False
+               else "LTDMODEL_CODEGEN=0 forces the virtual machine")
+        log.info("model '%s': sensitivities on the SX virtual machine (%s)", model.name, why)
+        return d, {"backend": "SX VM", "backend_reason": why}
+    if cg != {"layout": "grouped"}:
+        why = f"compiled sensitivities use the default grouped layout, not {cg}"
+        log.info("model '%s': sensitivities on the SX virtual machine (%s)", model.name, why)
+        return d, {"backend": "SX VM", "backend_reason": why}
+    quad = (ca.Function("quad", [d["x"], d["z"], d["p"], d["t"]], [d["quad"]])
+            if "quad" in d else None)
+    try:
+        f, why = cgmod.sensitivity_dae_function(model, quad, pnom, n_extra, method)
+    except RuntimeError as err:
+        f, why = None, f"code generation failed: {str(err).splitlines()[-1][:200]}"
+    if f is None:
+        log.warning("model '%s': sensitivities fall back to the SX virtual machine: %s",
+                    model.name, why)
+        return d, {"backend": "SX VM", "backend_reason": why}
+    log.info("model '%s': sensitivities on compiled C (%s)", model.name, why)
+    return f, {"backend": "C grouped", "backend_reason": why}
+
+
+def _build(model, specs, idx, method, t0, tf, opts, codegen=None):
     """Integrator with built-in sensitivities (``nfwd`` directions or ``nadj`` adjoints:
     the values and derivatives come out of one call) and the functions of the finals."""
     dae = model.dae()
@@ -313,7 +345,12 @@ def _build(model, specs, idx, method, t0, tf, opts):
             d[k] = ca.substitute(d[k], dae["p"], ph * ca.DM(plan.pnom))
     ny, nsel = len(specs), len(idx)
     extra = {"nfwd": nsel} if method == "forward" else {"nadj": ny}
-    plan.F = ca.integrator(f"{model.name}_sens", "idas", d, float(t0), [float(tf)],
+    oracle, plan.info = _oracle(model, d, plan.pnom, len(extras), method, codegen)
+    if method == "forward" and oracle is not d:
+        # IDAS's second-order correction of the augmented Newton matrix needs second
+        # derivatives, which the compiled library does not carry
+        extra["second_order_correction"] = False
+    plan.F = ca.integrator(f"{model.name}_sens", "idas", oracle, float(t0), [float(tf)],
                            dict(opts, **extra))
     plan.F0 = None
     plan.finals = None
@@ -327,7 +364,7 @@ def _build(model, specs, idx, method, t0, tf, opts):
         # a final linear in (x, z) gives its adjoint seed before the run
         plan.linear = not (ca.depends_on(gx, xz) or ca.depends_on(gz, xz))
         if method == "adjoint" and not plan.linear:
-            plan.F0 = ca.integrator(f"{model.name}_sens0", "idas", d, float(t0),
+            plan.F0 = ca.integrator(f"{model.name}_sens0", "idas", oracle, float(t0),
                                     [float(tf)], opts)
     return plan
 
@@ -414,7 +451,7 @@ def _run(model, plan, specs, idx, method, xs0, z0, p, ext, scales, tf):
     return Y, J, stats
 
 
-def _references(model, specs, t, p, initial, options):
+def _references(model, specs, t, p, initial, options, codegen=None):
     """(c, rho) of each SmoothMax; runs one plain simulation if any is missing."""
     out = {}
     need = [o for o in specs if isinstance(o, SmoothMax)
@@ -423,7 +460,8 @@ def _references(model, specs, t, p, initial, options):
     if need:
         grid = t if t.size > 2 else np.linspace(t[0], t[-1], 401)
         values = dict(zip(model.parameter_names, p.tolist()))
-        res = simulate(model, grid, params=values, initial=initial, progress=False, **options)
+        res = simulate(model, grid, params=values, initial=initial, progress=False,
+                       codegen=codegen, **options)
     for o in specs:
         if not isinstance(o, SmoothMax):
             continue
@@ -447,7 +485,7 @@ def _references(model, specs, t, p, initial, options):
 
 
 def sensitivities(model, t, outputs, params, *, values=None, initial=None, method="auto",
-                  normalised=False, **options):
+                  normalised=False, codegen=None, **options):
     """Values of scalar ``outputs`` of a run over ``t`` and their derivatives with
     respect to the parameters named in ``params``, through IDAS.
 
@@ -462,7 +500,10 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     parameters than outputs).  ``normalised``: return d ln y / d ln p.
     ``options`` go to IDAS (:data:`ltdmodel.simulate.DEFAULTS` and
     :data:`SENSITIVITY_DEFAULTS`), e.g. ``reltol``, ``steps_per_checkpoint``,
-    ``interpolation_type``.  The adjoint uses the forward run's tolerances; on a
+    ``interpolation_type``.  ``codegen``: as for :func:`ltdmodel.simulate.simulate`;
+    by default the sensitivity DAE is compiled (the simulation's kernels and
+    CasADi-generated derivatives), the virtual machine the fallback, and
+    ``stats["backend"]`` says which ran.  The adjoint uses the forward run's tolerances; on a
     200-mass chain the defaults gave errors of 8e-4 of the largest derivative,
     ``reltol=1e-8, abstol=1e-12`` gave 2e-6 (docs/optimisation.md).
 
@@ -483,9 +524,10 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     opts = _opts(model, dict(SENSITIVITY_DEFAULTS, **options))
     t0, tf = float(t[0]), float(t[-1])
     key = ("sensitivities", tuple(o._key(model) for o in specs), tuple(idx), method, t0, tf,
-           tuple(sorted((k, repr(v)) for k, v in opts.items())))
+           tuple(sorted((k, repr(v)) for k, v in opts.items())), repr(codegen))
     tb = _time.perf_counter()
-    plan = model.function(key, lambda: _build(model, specs, idx, method, t0, tf, opts))
+    plan = model.function(key, lambda: _build(model, specs, idx, method, t0, tf, opts,
+                                              codegen))
     build_time = _time.perf_counter() - tb
 
     p = model.parameter_vector(values)
@@ -493,7 +535,7 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     z0 = model.alg_start.copy()
     _check_initial(model, x0, z0, p, t0, initial)
     tw = _time.perf_counter()
-    refs = _references(model, specs, t, p, initial, options)
+    refs = _references(model, specs, t, p, initial, options, codegen)
     ext = [v for o in specs if isinstance(o, SmoothMax) for v in refs[o.label]]
     scales = [o.sharpness if isinstance(o, SmoothMax) else o.scale for o in specs]
     xs0 = x0 / model.state_nominal
@@ -509,4 +551,4 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
             J = J * p[idx][None, :] / Y[:, None]
     return Sensitivities([o.label for o in specs], names, Y, J, normalised=normalised,
                          method=method, references=refs, wall_time=wall,
-                         build_time=build_time, stats=stats)
+                         build_time=build_time, stats=dict(stats, **plan.info))

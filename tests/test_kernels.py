@@ -15,12 +15,13 @@ from ltdmodel import codegen, kernels
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler")
 
 
-def compiled_kernel(f, n, tmp_path, name="kern"):
-    """``f`` over ``n`` instances as a kernel, compiled with this machine's flags."""
+def compiled_kernel(f, n, tmp_path, name="kern", derivatives=False):
+    """``f`` over ``n`` instances as a kernel, compiled with this machine's flags
+    (``derivatives``: with its fwd1_/adj1_ kernels)."""
     import subprocess
 
     src, so = tmp_path / f"{name}.c", tmp_path / f"{name}.so"
-    src.write_text(kernels.source([(f, n, name)]))
+    src.write_text(kernels.source([(f, n, name)], {name} if derivatives else ()))
     flags, libs = kernels.vector_flags()
     subprocess.run(["gcc", "-O2", *flags, "-fPIC", "-shared", str(src), "-o", str(so), *libs],
                    check=True)
@@ -56,6 +57,24 @@ def test_a_kernel_computes_what_casadi_map_computes(tmp_path):
     got = k(X.T).full().T  # the kernel's layout is transposed: one column per input
     # arithmetic, comparisons and selects are exact; libmvec's maths within a few ulp
     np.testing.assert_allclose(got, ref, rtol=1e-14, atol=1e-15)
+
+
+def test_derivative_kernels_are_casadis_directional_derivatives(tmp_path):
+    """fwd1_NAME / adj1_NAME, found by CasADi as the external's derivatives, give what
+    CasADi's own forward and reverse modes give on the mapped template."""
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("f", [x], [ca.vertcat(ca.exp(x[0]) * x[1], ca.log1p(x[1] ** 2) / (x[2]
+                                          + 3), ca.fmax(x[0], x[2]) * ca.tanh(x[1]))])
+    n = 9
+    k = compiled_kernel(f, n, tmp_path, derivatives=True)
+    rng = np.random.default_rng(1)
+    X, S, A = (rng.uniform(-2, 2, s) for s in ((3, n), (3, n), (3, n)))
+    m = f.map(n, "serial")
+    Y = m(X)
+    fwd = k.forward(1)(X.T, Y.full().T, S.T).full().T
+    np.testing.assert_allclose(fwd, m.forward(1)(X, Y, S).full(), rtol=1e-13, atol=1e-14)
+    adj = k.reverse(1)(X.T, Y.full().T, A.T).full().T
+    np.testing.assert_allclose(adj, m.reverse(1)(X, Y, A).full(), rtol=1e-13, atol=1e-14)
 
 
 def test_fmax_fmin_and_sign_keep_the_nan_semantics_of_c99(tmp_path):

@@ -206,3 +206,36 @@ def test_solver_failure_is_a_simulation_error():
     model = two_masses()
     with pytest.raises(ltd.SimulationError, match="IDA_TOO_MUCH_WORK"):
         sensitivities(model, np.linspace(0, 0.1, 3), "m2.v", ["spring.c"], max_num_steps=3)
+
+
+@pytest.mark.parametrize("method", ["forward", "adjoint"])
+def test_compiled_sensitivities_match_the_virtual_machine(method, monkeypatch):
+    """By default the sensitivity DAE of a train runs on the compiled kernels with
+    CasADi-generated directional derivatives (codegen.sensitivity_dae_function); its
+    gradients are those of the SX virtual machine, and ``stats`` says which path ran."""
+    from ltdmodel.studies.full_braking import build_train
+
+    from ltdmodel import codegen
+
+    if not codegen.compiler_available():
+        pytest.skip("no C compiler: only the virtual machine can run")
+    train = build_train("wedge", 6)
+    model = ltd.compile(train)
+    t = np.linspace(0.0, 8.0, 81)
+    out = [SmoothMax(train.coupling_force_names(), 100, absolute=True, scale=2e5,
+                     reference=2e5), Final("s_head", scale=1e2)]
+    params = ["h1", "theta", "wave_speed", "slave_lag"]
+    # the adjoint's own error at reltol 1e-8 is ~1e-3 of the largest derivative on either
+    # path (their backward step sequences differ); at 1e-10 it is ~2e-5
+    tol = ({"reltol": 1e-8, "abstol": 1e-10} if method == "forward"
+           else {"reltol": 1e-10, "abstol": 1e-12})
+    c = sensitivities(model, t, out, params, method=method, **tol)
+    vm = sensitivities(model, t, out, params, method=method, codegen=False, **tol)
+    assert c.stats["backend"] == "C grouped"
+    assert vm.stats["backend"] == "SX VM" and vm.stats["backend_reason"] == "codegen=False"
+    np.testing.assert_allclose(c.values, vm.values, rtol=1e-7)  # paths differ in rounding
+    assert_close(c.jacobian, vm.jacobian, rtol=1e-4)
+    monkeypatch.setenv("LTDMODEL_CODEGEN", "0")
+    forced = sensitivities(model, t, out, params[:1], method=method, **tol)
+    assert forced.stats["backend"] == "SX VM"
+    assert "LTDMODEL_CODEGEN=0" in forced.stats["backend_reason"]
