@@ -192,15 +192,36 @@ def adjoint():
     names = train.coupling_force_names()
     scale = float(max(np.abs(res[n]).max() for n in names))
     ks = SmoothMax(names, 200.0, absolute=True, scale=scale, reference=scale)
-    tb = time.perf_counter()
-    sens = sensitivities(model, t, ks, TRAIN_PARAMS, method="adjoint", **tol)
-    t_adj = time.perf_counter() - tb
-    say(f"  adjoint (SX VM, flat DAE; build included): {t_adj:.2f} s "
-        f"({sens.stats.get('nsteps')} forward, {sens.stats.get('nstepsB')} backward steps)")
-    for k, (w, _) in out.items():
-        say(f"  ratio adjoint / simulation [{k}]: {t_adj / w:.2f} (target <= 3)")
+    runs = {}
+    with tempfile.TemporaryDirectory() as tmp:  # an empty cache: the first run builds
+        old = os.environ.get("LTDMODEL_CACHE")
+        os.environ["LTDMODEL_CACHE"] = tmp
+        try:
+            for label, cg in (("C grouped, cold cache", None), ("C grouped, cached", None),
+                              ("SX VM", False)):
+                model = ltd.compile(train)  # a fresh model: no integrator cached in memory
+                tb = time.perf_counter()
+                sens = sensitivities(model, t, ks, TRAIN_PARAMS, method="adjoint",
+                                     codegen=cg, **tol)
+                t_adj = time.perf_counter() - tb
+                grad = [float(v) for v in sens.gradient(ks.label).values()]
+                runs[label] = {"s": t_adj, "backend": sens.stats["backend"],
+                               "nsteps": sens.stats.get("nsteps"),
+                               "nstepsB": sens.stats.get("nstepsB"), "gradient": grad}
+                say(f"  adjoint [{label}; build included]: {t_adj:.2f} s "
+                    f"({sens.stats.get('nsteps')} forward, {sens.stats.get('nstepsB')} "
+                    f"backward steps); gradient {', '.join(f'{g:.4g}' for g in grad)}")
+        finally:
+            if old is None:
+                os.environ.pop("LTDMODEL_CACHE")
+            else:
+                os.environ["LTDMODEL_CACHE"] = old
+    for label, r in runs.items():
+        backend = "C grouped" if label.startswith("C") else "SX VM"
+        say(f"  ratio adjoint [{label}] / simulation [{backend}]: "
+            f"{r['s'] / out[backend][0]:.2f} (target <= 3)")
     say(f"  {load()}")
-    RESULTS["adjoint"] = {"adjoint_s": t_adj, "sims": out, "steps": sens.stats}
+    RESULTS["adjoint"] = {"runs": runs, "sims": out, "params": TRAIN_PARAMS}
 
 
 def scipy_reference():
@@ -293,11 +314,12 @@ def docs_block(r):
                          f"{v['distance_m']:.2f} | {v['peak_kN']:,.1f}, {v['peak_vehicle']} |")
     if "adjoint" in r:
         a = r["adjoint"]
-        sims = ", ".join(f"{k} {w:.1f} s (ratio {a['adjoint_s'] / w:.1f})"
-                         for k, (w, _) in a["sims"].items())
-        lines += ["", f"Adjoint gradient of the KS maximum coupler force w.r.t. 10 parameters "
-                  f"(SX VM, flat DAE, build included): {a['adjoint_s']:.1f} s; one simulation: "
-                  f"{sims}."]
+        lines += ["", "| adjoint, KS peak force, 10 parameters | time (s) | forward / "
+                  "backward steps | one simulation (s) | ratio |", "|---|---|---|---|---|"]
+        for label, run in a["runs"].items():
+            sim = a["sims"][run["backend"]][0]
+            lines.append(f"| {label} | {run['s']:.1f} | {run['nsteps']:,} / "
+                         f"{run['nstepsB']:,} | {sim:.2f} | {run['s'] / sim:.1f} |")
     if "scipy" in r:
         sc = r["scipy"]
         lines += ["", f"scipy `solve_ivp` BDF on the same compiled library: {sc['scipy_s']:.1f} s "

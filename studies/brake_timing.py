@@ -280,6 +280,37 @@ def plots(args, train, r, base, out):
     return figs
 
 
+def result_table(r):
+    """The markdown table of docs/optimisation.md ("Result on the 1+1 train") from a
+    result of :func:`run` (its JSON); tests/test_brake_timing.py checks the docs against
+    docs/results/brake_timing.json."""
+    b, o = r["baseline"], r["optimum"]
+
+    def where(a):
+        w = a["max_force_wagon"]
+        return "behind a locomotive" if w is None else f"wagon {w}"
+
+    return "\n".join([
+        "| | baseline | optimum (IPOPT) | best of the grid |",
+        "|---|---|---|---|",
+        f"| slave lag (s) | {b['slave_lag_s']:g} | {o['slave_lag_s']:.3f} | "
+        f"{r['ipopt_start']['slave_lag_s']:g} |",
+        f"| tail lag (s) | {b['tail_lag_s']:g} | {o['tail_lag_s']:.3f} | "
+        f"{r['ipopt_start']['tail_lag_s']:g} |",
+        f"| peak coupler force (kN), sampled every {DT:g} s | "
+        f"{b['max_coupler_force_kN']:,.0f} ({where(b)}) | "
+        f"**{o['max_coupler_force_kN']:,.0f}** ({where(o)}) | {r['grid_best_kN']:,.0f} |",
+        f"| braking distance (m) | {b['braking_distance_m']:,.0f} (limit "
+        f"{r['distance_limit_m']:,.0f}) | {o['braking_distance_m']:,.0f} | within the limit |",
+        "",
+        f"Grid points {r['grid_points']}, IPOPT iterations {r['iterations']} "
+        f"({r['ipopt_status']}), runs with gradients {r['simulations_with_gradient']}, "
+        f"gradient tolerances reltol {r['gradient_tolerances']['reltol']:g} / abstol "
+        f"{r['gradient_tolerances']['abstol']:g}; verified against the grid: "
+        f"{str(r['verified_grid']).lower()}, distance verified: "
+        f"{str(r['verified_distance']).lower()}; wall time {r['wall_time_s'] / 60:.1f} min."])
+
+
 def report(r):
     b, o = r["baseline"], r["optimum"]
     rows = [("slave lag (s)", "slave_lag_s", "{:.2f}"), ("tail lag (s)", "tail_lag_s", "{:.2f}"),
