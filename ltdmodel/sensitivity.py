@@ -4,7 +4,10 @@ Parameters stay symbolic in the compiled model, so CasADi can differentiate the
 integrator call itself: forward sensitivities (one extra DAE per parameter) or the
 adjoint (one backward DAE per output, with checkpointing), instead of finite
 differences that would cost one simulation per parameter and lose half the digits.
-docs/optimisation.md explains the machinery and the smooth maximum.
+docs/optimisation.md explains the machinery and the smooth maximum.  The integrator's DAE
+is compiled by default (:func:`ltdmodel.codegen.sensitivity_dae_function`: the
+simulation's vectorised kernels with their derivative kernels), the SX virtual machine the
+fallback; ``Sensitivities.stats["backend"]`` says which ran.
 
 An output is a scalar: :class:`Final` (a quantity at the final time),
 :class:`Quadrature` (its time integral) or :class:`SmoothMax` (a
