@@ -143,10 +143,32 @@ class Constraint:
                 f"({lhs:.6g} is not {op} {rhs:.6g}): {self.reason}")
 
 
+class LazyText:
+    """A label written when first shown (``str(make())``, at most ``limit`` characters):
+    printing an expression costs about as much as building it, and labels are read only
+    by error messages."""
+
+    __slots__ = ("_make", "_text", "_limit")
+
+    def __init__(self, make, limit=None):
+        self._make, self._text, self._limit = make, None, limit
+
+    def __str__(self):
+        if self._text is None:
+            self._text, self._make = str(self._make())[:self._limit], None
+        return self._text
+
+    def __format__(self, spec):
+        return format(str(self), spec)
+
+    def __repr__(self):
+        return repr(str(self))
+
+
 @dataclass
 class Equation:
     residual: ca.SX  # residual == 0
-    label: str
+    label: object  # str or LazyText
     owner: "Component" = field(default=None, repr=False)
 
 
@@ -265,32 +287,33 @@ class Component:
         if rhs is not None:
             lhs, rhs = ca.SX(eq), ca.SX(rhs)
             residual = lhs - rhs
-            text = label or f"{lhs} == {rhs}"
+            text = label or LazyText(lambda: f"{lhs} == {rhs}", 120)
         else:
             if isinstance(eq, bool) or not isinstance(eq, ca.SX):
                 raise ModelError(
                     f"{self._where()}: an equation must be a CasADi expression 'a == b', "
                     f"got {eq!r} (both sides constant?)"
                 )
-            text = label or str(eq)
+            text = label or LazyText(lambda: eq, 120)
             parts = []
             for k in range(eq.numel()):
                 e = eq[k]
                 if not e.is_op(ca.OP_EQ):
                     raise ModelError(
-                        f"{self._where()}: equation {text[:80]} is not of the form 'a == b'"
-                    )
+                        f"{self._where()}: equation {str(text)[:80]} is not of the form "
+                        "'a == b'")
                 parts.append(e.dep(0) - e.dep(1))
             residual = ca.vertcat(*parts)
         for k in range(residual.numel()):
             r = residual[k]
             if r.is_constant():
                 raise ModelError(
-                    f"{self._where()}: equation {text[:80]} is trivial (its residual is the "
-                    f"constant {float(r)})"
+                    f"{self._where()}: equation {str(text)[:80]} is trivial (its residual is "
+                    f"the constant {float(r)})"
                 )
-            lab = text if residual.numel() == 1 else f"{text} [{k}]"
-            self._equations.append(Equation(r, lab[:120], self))
+            lab = text if residual.numel() == 1 else LazyText(lambda k=k: f"{text} [{k}]", 120)
+            self._equations.append(Equation(r, lab if isinstance(lab, LazyText)
+                                            else lab[:120], self))
 
     def output(self, name, expr, unit, description):
         """Declare an observed quantity, e.g. a coupler force (evaluated after a run)."""

@@ -8,6 +8,7 @@ relative to the root), which the group-by-type pass needs.
 
 from dataclasses import dataclass, field
 
+from .component import LazyText
 from .errors import ModelError
 
 
@@ -55,7 +56,8 @@ def flatten(root):
         for v in comp.declared_variables().values():
             (flat.states if v.kind == "state" else flat.algs).append((_full(prefix, v.name), v))
         for e in comp.declared_equations():
-            flat.eqs.append((e.residual, f"{path}: {e.label}", owner))
+            flat.eqs.append((e.residual, LazyText(lambda p=path, e=e: f"{p}: {e.label}"),
+                             owner))
         for name, (expr, unit, desc) in comp.declared_outputs().items():
             flat.outputs.append((_full(prefix, name), expr, unit, desc))
         flat.constraints.extend(comp.declared_constraints())
