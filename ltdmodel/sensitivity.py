@@ -487,6 +487,28 @@ def _references(model, specs, t, p, initial, options, codegen=None):
     return out
 
 
+#: the smallest mean exp(rho (y - c)) of a SmoothMax whose adjoint is trusted: below it the
+#: backward states that carry its gradient fall under IDAS's absolute tolerance (measured:
+#: a reference c ten times the true maximum, mean ~1e-39, gave a 4-wagon train's adjoint
+#: 55 backward steps and gradients of the wrong sign; c at the maximum, 3,261 steps and
+#: the forward sensitivities' values to 3e-6)
+KS_MEAN_MIN = 1e-12
+
+
+def _underflowed(specs, Y, ext):
+    """``[(index into ext, new c)]`` for each SmoothMax whose quadrature mean
+    exp(rho (KS - c)) is below :data:`KS_MEAN_MIN`: its reference c lies far above the
+    maximum; the KS value is the better c."""
+    out, k = [], 0
+    for o, y in zip(specs, Y):
+        if isinstance(o, SmoothMax):
+            c, rho = ext[k], ext[k + 1]
+            if np.isfinite(y) and rho * (y - c) < np.log(KS_MEAN_MIN):
+                out.append((k, float(y)))
+            k += 2
+    return out
+
+
 def sensitivities(model, t, outputs, params, *, values=None, initial=None, method="auto",
                   normalised=False, codegen=None, **options):
     """Values of scalar ``outputs`` of a run over ``t`` and their derivatives with
@@ -546,6 +568,15 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
         try:
             Y, J, stats = _run(model, plan, specs, idx, method, xs0, z0, p,
                                np.asarray(ext, dtype=float), scales, tf)
+            moved = _underflowed(specs, Y, ext) if method == "adjoint" else []
+            if moved:  # once more with c at the KS value found (KS does not depend on c)
+                ks = [o.label for o in specs if isinstance(o, SmoothMax)]
+                for k, value in moved:
+                    ext[k] = value
+                    refs[ks[k // 2]] = (value, ext[k + 1])
+                Y, J, stats = _run(model, plan, specs, idx, method, xs0, z0, p,
+                                   np.asarray(ext, dtype=float), scales, tf)
+                stats["ks_reference_moved"] = len(moved)
         except RuntimeError as err:  # IDAS failed: name the time reached, as simulate() does
             raise _failure(model, t, xs0, z0, p, options, err, nan) from None
     wall = _time.perf_counter() - tw

@@ -208,34 +208,58 @@ def test_solver_failure_is_a_simulation_error():
         sensitivities(model, np.linspace(0, 0.1, 3), "m2.v", ["spring.c"], max_num_steps=3)
 
 
-@pytest.mark.parametrize("method", ["forward", "adjoint"])
-def test_compiled_sensitivities_match_the_virtual_machine(method, monkeypatch):
-    """By default the sensitivity DAE of a train runs on the compiled kernels with
-    CasADi-generated directional derivatives (codegen.sensitivity_dae_function); its
-    gradients are those of the SX virtual machine, and ``stats`` says which path ran."""
+def small_train_case():
     from ltdmodel.studies.full_braking import build_train
 
+    train = build_train("wedge", 6)
+    return train, ltd.compile(train), np.linspace(0.0, 8.0, 81)
+
+
+def test_compiled_sensitivities_match_the_virtual_machine(monkeypatch):
+    """By default the sensitivity DAE of a train runs on the compiled kernels with their
+    vectorised derivative kernels (codegen.sensitivity_dae_function); forward and adjoint
+    gradients are those of the SX virtual machine and agree with each other, and
+    ``stats`` says which path ran."""
     from ltdmodel import codegen
 
     if not codegen.compiler_available():
         pytest.skip("no C compiler: only the virtual machine can run")
-    train = build_train("wedge", 6)
-    model = ltd.compile(train)
-    t = np.linspace(0.0, 8.0, 81)
-    out = [SmoothMax(train.coupling_force_names(), 100, absolute=True, scale=2e5,
-                     reference=2e5), Final("s_head", scale=1e2)]
+    train, model, t = small_train_case()
+    # reference and scale near the largest coupler force (about 20 kN here)
+    out = [SmoothMax(train.coupling_force_names(), 100, absolute=True, scale=2e4,
+                     reference=2e4), Final("s_head", scale=1e2)]
     params = ["h1", "theta", "wave_speed", "slave_lag"]
-    # the adjoint's own error at reltol 1e-8 is ~1e-3 of the largest derivative on either
-    # path (their backward step sequences differ); at 1e-10 it is ~2e-5
-    tol = ({"reltol": 1e-8, "abstol": 1e-10} if method == "forward"
-           else {"reltol": 1e-10, "abstol": 1e-12})
-    c = sensitivities(model, t, out, params, method=method, **tol)
-    vm = sensitivities(model, t, out, params, method=method, codegen=False, **tol)
-    assert c.stats["backend"] == "C grouped"
-    assert vm.stats["backend"] == "SX VM" and vm.stats["backend_reason"] == "codegen=False"
-    np.testing.assert_allclose(c.values, vm.values, rtol=1e-7)  # paths differ in rounding
-    assert_close(c.jacobian, vm.jacobian, rtol=1e-4)
+    tol = {"reltol": 1e-8, "abstol": 1e-10}
+    runs = {(method, cg): sensitivities(model, t, out, params, method=method, codegen=cg,
+                                        **tol)
+            for method in ("forward", "adjoint") for cg in (None, False)}
+    for method in ("forward", "adjoint"):
+        c, vm = runs[(method, None)], runs[(method, False)]
+        assert c.stats["backend"] == "C grouped"
+        assert vm.stats["backend"] == "SX VM" and vm.stats["backend_reason"] == "codegen=False"
+        np.testing.assert_allclose(c.values, vm.values, rtol=1e-7)  # paths differ in rounding
+        assert_close(c.jacobian, vm.jacobian, rtol=1e-5)
+    # measured: 3e-6 between the methods at these tolerances
+    assert_close(runs[("adjoint", None)].jacobian, runs[("forward", None)].jacobian, rtol=2e-5)
     monkeypatch.setenv("LTDMODEL_CODEGEN", "0")
-    forced = sensitivities(model, t, out, params[:1], method=method, **tol)
+    forced = sensitivities(model, t, out, params[:1], method="adjoint", **tol)
     assert forced.stats["backend"] == "SX VM"
     assert "LTDMODEL_CODEGEN=0" in forced.stats["backend_reason"]
+
+
+def test_adjoint_moves_a_reference_far_above_the_maximum():
+    """A SmoothMax reference c ten times the largest force makes the quadrature's mean
+    exp(rho (y - c)) underflow (~1e-39): the adjoint's backward states fall under abstol
+    and its gradient was wrong (55 backward steps, the wrong sign).  sensitivities() then
+    runs once more with c at the KS value found, and the adjoint gives the forward
+    sensitivities' gradient."""
+    train, model, t = small_train_case()
+    out = [SmoothMax(train.coupling_force_names(), 100, absolute=True, scale=2e5,
+                     reference=2e5)]
+    tol = {"reltol": 1e-8, "abstol": 1e-10}
+    f = sensitivities(model, t, out, ["h1", "slave_lag"], method="forward", **tol)
+    a = sensitivities(model, t, out, ["h1", "slave_lag"], method="adjoint", **tol)
+    assert a.stats["ks_reference_moved"] == 1
+    assert a.references[out[0].label][0] == pytest.approx(a.values[0], rel=1e-6)
+    np.testing.assert_allclose(a.values, f.values, rtol=1e-7)
+    assert_close(a.jacobian, f.jacobian, rtol=1e-4)
