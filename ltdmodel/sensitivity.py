@@ -125,7 +125,9 @@ class SmoothMax:
     the signals) defaults to max |y_j| of a plain reference simulation run on each
     call.  ``c`` (``reference``) only prevents overflow; KS does not depend on it
     mathematically.  It defaults to the maximum of the reference simulation and is
-    a constant during differentiation, as rho is.  For an optimisation pass fixed
+    a constant during differentiation, as rho is (an adjoint run whose c lies so far
+    above the maximum that the quadrature underflows is rerun with c at the KS value:
+    :data:`KS_MEAN_MIN`).  For an optimisation pass fixed
     ``scale`` (and ``reference``), or the objective changes definition between calls
     and the reference simulation is run each time.
 
