@@ -50,9 +50,9 @@ import casadi as ca
 import numpy as np
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 11
+LAYOUT = 12
 #: version of the sensitivity libraries' layout, part of their cache key
-SENSITIVITY_LAYOUT = 7
+SENSITIVITY_LAYOUT = 8
 #: compiler flags of the grouped layout
 GROUPED_FLAGS = ("-O2", "-fno-semantic-interposition")
 #: compiler flags of the CasADi-generated part of a sensitivity library (the kernels keep
@@ -67,6 +67,8 @@ CHUNK = 20_000
 stats = {"compiles": 0, "cache_hits": 0, "failures": 0, "compile_time": 0.0}
 
 _IN = ["t", "x", "z", "p", "u"]
+#: the generated functions whose Jacobian sparsity the library carries
+_WITH_SPARSITY = ("dae", "daeF", "quadF")
 _JAC = ["jac:ode:x", "jac:alg:x", "jac:ode:z", "jac:alg:z"]
 
 
@@ -213,10 +215,12 @@ def _build(key, functions, compiler, flags, directory):
             sources = []
             for i, group in enumerate(files):
                 cg = ca.CodeGenerator(f"ltd_{key}_{i}.c", {"with_header": False})
-                for k, f in enumerate(group):
-                    # the oracle's Jacobian sparsity goes into the library, or the
-                    # integrator would take an external's as dense (quadratic in the states)
-                    cg.add(f, i == 0 and k == 0)
+                for f in group:
+                    # the Jacobian sparsity of the oracle and of the functions the
+                    # integrator takes from it goes into the library, or CasADi takes an
+                    # external's as dense: without daeF's, building the integrator of the
+                    # 848-vehicle train took 3.5 s (a dense 3,391 x 8,517 pattern)
+                    cg.add(f, f.name() in _WITH_SPARSITY)
                 sources.append(cg.generate(tmp + os.sep))
             out = Path(tmp) / lib.name
             stats["compiles"] += 1

@@ -111,6 +111,10 @@ def test_the_compiled_train_with_kernels_is_the_flat_dae(tmp_path, monkeypatch):
     # the kernels declare their Jacobian sparsity: the integrator's DAE is as sparse as the
     # Jacobian IDAS factorises (an undeclared external function would count as dense)
     assert f.jac_sparsity(0, 1).nnz() == jacF.sparsity_out(0).nnz() < 4 * model.nx
+    # and so is daeF, which the integrator takes from the library (dense, it made building
+    # the 848-vehicle integrator quadratic in the states and parameters)
+    assert daeF.jac_sparsity(0, 1).nnz() == f.jac_sparsity(0, 1).nnz()
+    assert daeF.jac_sparsity(0, 3).nnz() == f.jac_sparsity(0, 3).nnz() < 20 * model.nx
     d = model.dae()
     X, R = ca.vertcat(d["x"], d["z"]), ca.vertcat(d["ode"], d["alg"])
     flat = ca.Function("flat", [d["t"], d["x"], d["z"], d["p"]], [R, ca.jacobian(R, X)])
