@@ -126,6 +126,26 @@ def run(args):
     return out
 
 
+def result_table(r):
+    """The markdown table of docs/optimisation.md ("Sensitivities of the full brake") from a
+    full-braking result of :func:`run` (its JSON); tests/test_sensitivity.py checks the docs
+    against docs/results/sensitivity_full_braking.json."""
+    names = {"max_coupler_force": "max coupler force", "braking_distance": "braking distance",
+             "braking_time": "braking time"}
+    head = " | ".join(p.replace("_", " ") for p in r["params"])
+    rows = [f"| d ln y / d ln p | {head} |", "|---" * (len(r["params"]) + 1) + "|"]
+    for o in r["outputs"]:
+        rows.append(f"| {names.get(o, o)} | " + " | ".join(
+            f"{r['sensitivity'][o][p]:.3f}".replace("-0.000", "0.000") for p in r["params"])
+            + " |")
+    v = r["values"]
+    rows += ["", f"Values: KS maximum {v['max_coupler_force_kN']:,.0f} kN (the plain maximum, "
+             f"sampled every 10 ms, is {v['true_max_coupler_force_kN']:,.0f} kN), braking "
+             f"distance {v['braking_distance_m']:.1f} m, braking time {v['braking_time_s']:.1f}"
+             f" s; {r['method']} sensitivities, {r['wall_time_s']:,.0f} s."]
+    return "\n".join(rows)
+
+
 def report(r):
     params = r["params"]
     lines = [f"Normalised sensitivities d ln y / d ln p ({r['case']}, {r['method']} IDAS "
