@@ -282,7 +282,7 @@ def plots(args, train, r, base, out):
 
 def result_table(r):
     """The markdown table of docs/optimisation.md ("Result on the 1+1 train") from a
-    result of :func:`run` (its JSON); tests/test_brake_timing.py checks the docs against
+    result of :func:`run` (its JSON); tests/test_study_tables.py checks the docs against
     docs/results/brake_timing.json."""
     b, o = r["baseline"], r["optimum"]
 

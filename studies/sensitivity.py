@@ -128,7 +128,7 @@ def run(args):
 
 def result_table(r):
     """The markdown table of docs/optimisation.md ("Sensitivities of the full brake") from a
-    full-braking result of :func:`run` (its JSON); tests/test_sensitivity.py checks the docs
+    full-braking result of :func:`run` (its JSON); tests/test_study_tables.py checks the docs
     against docs/results/sensitivity_full_braking.json."""
     names = {"max_coupler_force": "max coupler force", "braking_distance": "braking distance",
              "braking_time": "braking time"}

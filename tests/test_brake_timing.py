@@ -53,16 +53,3 @@ def test_study_verifies_its_optimum_on_a_small_train():
     assert r["optimum"]["max_coupler_force_kN"] <= 1.01 * r["grid_best_kN"]
     for lag in ("slave_lag_s", "tail_lag_s"):
         assert bt.BOUNDS[0] <= r["optimum"][lag] <= bt.BOUNDS[1]
-
-
-def test_documented_result_is_the_committed_json():
-    """docs/optimisation.md's result table is generated from docs/results/brake_timing.json."""
-    import json
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    text = (root / "docs" / "optimisation.md").read_text()
-    begin = "<!-- brake_timing:begin (generated: studies.brake_timing.result_table) -->"
-    block = text[text.index(begin) + len(begin):text.index("<!-- brake_timing:end -->")]
-    result = json.loads((root / "docs" / "results" / "brake_timing.json").read_text())
-    assert block.strip() == bt.result_table(result)

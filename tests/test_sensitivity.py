@@ -263,19 +263,3 @@ def test_adjoint_moves_a_reference_far_above_the_maximum():
     assert a.references[out[0].label][0] == pytest.approx(a.values[0], rel=1e-6)
     np.testing.assert_allclose(a.values, f.values, rtol=1e-7)
     assert_close(a.jacobian, f.jacobian, rtol=1e-4)
-
-
-def test_documented_sensitivity_table_is_the_committed_json():
-    """docs/optimisation.md's full-brake sensitivity table is generated from
-    docs/results/sensitivity_full_braking.json."""
-    import json
-    from pathlib import Path
-
-    from ltdmodel.studies import sensitivity as study
-
-    root = Path(__file__).resolve().parents[1]
-    text = (root / "docs" / "optimisation.md").read_text()
-    begin = "<!-- sensitivity:begin (generated: studies.sensitivity.result_table) -->"
-    block = text[text.index(begin) + len(begin):text.index("<!-- sensitivity:end -->")]
-    result = json.loads((root / "docs" / "results" / "sensitivity_full_braking.json").read_text())
-    assert block.strip() == study.result_table(result)
