@@ -59,7 +59,7 @@ def main(argv=None):
     f = bt.Objective(model, names, scale, T_END, bt.gradient_tolerances())
     sens = {}
     for cg in (None, False) if args.vm else (None,):
-        for build in (True, False):  # the first includes the library's build (cold cache)
+        for build in (True, False):  # the first builds the library on a cold cache
             if cg is False and not build:
                 continue  # the virtual machine builds nothing worth a second run
             t0 = time.perf_counter()
@@ -67,7 +67,8 @@ def main(argv=None):
                               values={"slave_lag": 2.0, "tail_lag": 5.0}, method="forward",
                               codegen=cg, **f.opts)
             t_sens = time.perf_counter() - t0
-            what = "build included" if build else "library cached"
+            what = ("library built" if s.stats["backend_reason"].startswith("compiled")
+                    else "library cached")
             say(f"  forward sensitivities, 2 lags, {f.opts} [{s.stats['backend']}, {what}]: "
                 f"{t_sens:.2f} s ({s.stats.get('nsteps')} steps), gradients "
                 + ", ".join(f"{o}: " + ", ".join(f"{v:.6g}" for v in s.gradient(o).values())

@@ -281,12 +281,11 @@ def _oracle(model, d, pnom, n_extra, method, codegen):
     CasADi-generated directional derivatives) when ``codegen`` allows it and the compiler
     works, else the SX dict ``d`` for the virtual machine; logged as simulate's choice."""
     from . import codegen as cgmod
-    from .simulate import _use_codegen, log
+    from .simulate import _use_codegen, log, vm_reason
 
     cg = _use_codegen(model, codegen)
     if cg is None:
-        why = ("codegen=False" if codegen is False
-               else "LTDMODEL_CODEGEN=0 forces the virtual machine")
+        why = vm_reason(codegen)
         log.info("model '%s': sensitivities on the SX virtual machine (%s)", model.name, why)
         return d, {"backend": "SX VM", "backend_reason": why}
     if cg != {"layout": "grouped"}:
@@ -320,8 +319,9 @@ def _build(model, specs, idx, method, t0, tf, opts, codegen=None):
 
     plan = _Plan()
     quads, extras, finals = [], [], []
-    plan.kinds = []  # per output: ("final", k) | ("quad", k) | ("ks", k, extra index)
-    plan.ks_norm = []  # per SmoothMax: n T, its quadrature's divisor for the mean
+    # per output: ("final", k) | ("quad", k) | ("ks", k, extra index, divisor of the
+    # quadrature's value that gives the mean)
+    plan.kinds = []
     for o in specs:
         if isinstance(o, Final):
             plan.kinds.append(("final", len(finals)))
@@ -332,15 +332,16 @@ def _build(model, specs, idx, method, t0, tf, opts, codegen=None):
         else:
             y = scaled(o._signals(model))
             c, rho = ca.SX.sym(f"c{len(extras)}"), ca.SX.sym(f"rho{len(extras)}")
-            plan.kinds.append(("ks", len(quads), len(extras)))
-            extras += [c, rho]
             # forward: the mean over signals and time of exp(rho (y - c)), in (0, ~1];
             # adjoint: its integral over time of the sum over signals, n T times larger
             # (about exp(rho (KS - c)) n T: with the mean, ~1e-5 for the full train with c
             # at the peak, the backward states that carry its gradient sat near abstol)
-            plan.ks_norm.append(y.numel() * T)
-            quads.append(ca.sum1(ca.exp(rho * (y - c)))
-                         / (plan.ks_norm[-1] if method == "forward" else 1.0))
+            nT = y.numel() * T
+            plan.kinds.append(("ks", len(quads), len(extras),
+                               1.0 if method == "forward" else nT))
+            extras += [c, rho]
+            q = ca.sum1(ca.exp(rho * (y - c)))
+            quads.append(q / nT if method == "forward" else q)
     plan.nq, plan.nextra = len(quads), len(extras)
     # IDAS sees p / pnom (pnom: |default value|, or 1): its backward quadratures, the
     # adjoint d y / d p, then have the magnitude of d y / d ln p and abstol a meaning
@@ -453,7 +454,7 @@ def _run(model, plan, specs, idx, method, xs0, z0, p, ext, scales, tf):
                 Y[i], J[i] = q_end[k[1]], adj[i]
             else:
                 c, rho = ext[k[2]], ext[k[2] + 1]
-                Y[i] = c + np.log(q_end[k[1]] / plan.ks_norm[k[2] // 2]) / rho
+                Y[i] = c + np.log(q_end[k[1]] / k[3]) / rho
                 J[i] = adj[i] / (rho * q_end[k[1]])
     st = plan.F.stats()
     stats = {k: int(st[k]) for k in ("nsteps", "nstepsB", "netfails", "netfailsB")

@@ -180,6 +180,12 @@ def _use_codegen(model, codegen):
     return {k: tuple(v) if isinstance(v, list) else v for k, v in cg.items()}
 
 
+def vm_reason(codegen):
+    """Why the virtual machine runs when :func:`_use_codegen` gives None."""
+    return ("codegen=False" if codegen is False
+            else "LTDMODEL_CODEGEN=0 forces the virtual machine")
+
+
 def backend(model, codegen=None):
     """``(dae, info)``: what to pass to ``casadi.integrator`` as the DAE and which path
     it is, ``info = {"backend": "C grouped" | "C flat" | "SX VM", "backend_reason": ...}``.
@@ -192,8 +198,7 @@ def backend(model, codegen=None):
 
     def build():
         if cg is None:
-            why = ("codegen=False" if codegen is False
-                   else "LTDMODEL_CODEGEN=0 forces the virtual machine")
+            why = vm_reason(codegen)
             log.info("model '%s': SX virtual machine (%s)", model.name, why)
             return model.dae(), {"backend": "SX VM", "backend_reason": why}
         from . import codegen as cgmod
