@@ -99,6 +99,47 @@ def bounds(model, names, values=None, within=None):
     the box (as ``h1 + h2 < tan(theta)``, ``k > 0``, a range of theta are)."""
     p0 = model.parameter_vector(values)
     idx = [model.parameter_index(n) for n in names]
+    x0 = p0[idx]
+    lo, hi = _declared_box(model, names, idx, p0, within)
+    if not model.constraints:
+        return lo, hi
+    cc = compiled(model)
+    involved = [k for k, u in enumerate(cc.uses) if set(u) & set(idx)]
+    if not involved:
+        return lo, hi
+
+    def feasible(x):
+        p = p0.copy()
+        p[idx] = x
+        return bool(cc.ok(p)[involved].all())
+
+    def violation(x):
+        p = p0.copy()
+        p[idx] = x
+        lhs, rhs = cc.sides(p)
+        lhs, rhs = lhs[involved], rhs[involved]
+        with np.errstate(invalid="ignore"):
+            bad = ~np.where(cc.strict[involved], lhs < rhs, lhs <= rhs)
+        gap = (lhs - rhs) / np.maximum(np.abs(lhs) + np.abs(rhs), 1e-300)
+        return float(np.sum(np.where(bad, np.nan_to_num(gap, nan=1.0) + 1.0, 0.0)))
+
+    for j in range(len(idx)):
+        for side in (-1, 1):
+            end = _end_alone(feasible, x0, j, side, lo[j] if side < 0 else hi[j])
+            if side < 0:
+                lo[j] = end
+            else:
+                hi[j] = end
+    box = _shrunk_jointly(violation, x0, lo, hi)
+    if box is None:
+        raise ModelError(f"model '{model.name}': no box around the current values of "
+                         f"{', '.join(names)} satisfies the constraints jointly")
+    return box
+
+
+def _declared_box(model, names, idx, p0, within):
+    """The box of the declared bounds of the parameters at ``idx`` (intersected with
+    ``within``); a ModelError naming a parameter whose current value lies outside it."""
     n = len(idx)
     lo = np.full(n, -np.inf)
     hi = np.full(n, np.inf)
@@ -117,68 +158,54 @@ def bounds(model, names, values=None, within=None):
         j = int(np.flatnonzero((x0 < lo) | (x0 > hi))[0])
         raise ModelError(f"model '{model.name}': parameter '{names[j]}' = {x0[j]:.6g} lies "
                          f"outside the box [{lo[j]:.6g}, {hi[j]:.6g}] it is to be bounded in")
-    if not model.constraints:
-        return lo, hi
-    cc = compiled(model)
-    involved = [k for k, u in enumerate(cc.uses) if set(u) & set(idx)]
-    if not involved:
-        return lo, hi
+    return lo, hi
 
-    def feasible(x):
-        p = p0.copy()
-        p[idx] = x
-        return bool(cc.ok(p)[involved].all())
 
-    # 1. each parameter alone
-    for j in range(n):
-        for side in (-1, 1):
-            end = lo[j] if side < 0 else hi[j]
-            x = x0.copy()
-            if np.isfinite(end):
-                x[j] = end
-                if feasible(x):
-                    continue
-                good, bad = x0[j], end
-            else:  # expand until it fails (or give up: unbounded)
-                step = max(abs(x0[j]), 1.0)
-                good, bad = x0[j], None
-                for _ in range(60):
-                    x[j] = x0[j] + side * step
-                    if not feasible(x):
-                        bad = x[j]
-                        break
-                    good = x[j]
-                    step *= 2.0
-                if bad is None:
-                    continue
-            for _ in range(_BISECT):
-                x[j] = 0.5 * (good + bad)
-                if feasible(x):
-                    good = x[j]
-                else:
-                    bad = x[j]
-            if side < 0:
-                lo[j] = good
-            else:
-                hi[j] = good
+def _end_alone(feasible, x0, j, side, end):
+    """The end of parameter ``j``'s interval on ``side`` (-1 lower, +1 upper), the others
+    at ``x0``: ``end`` if it is feasible, else the constraint's boundary by bisection
+    (towards an infinite ``end``: expanding until it fails, or ``end`` if it never does)."""
+    x = x0.copy()
+    if np.isfinite(end):
+        x[j] = end
+        if feasible(x):
+            return end
+        good, bad = x0[j], end
+    else:
+        step = max(abs(x0[j]), 1.0)
+        good, bad = x0[j], None
+        for _ in range(60):
+            x[j] = x0[j] + side * step
+            if not feasible(x):
+                bad = x[j]
+                break
+            good = x[j]
+            step *= 2.0
+        if bad is None:
+            return end
+    for _ in range(_BISECT):
+        x[j] = 0.5 * (good + bad)
+        if feasible(x):
+            good = x[j]
+        else:
+            bad = x[j]
+    return good
 
-    # 2. jointly: while a corner of the box fails, shrink towards x0 the ends of that
-    # corner whose retreat (alone) reduces the violation
-    def violation(x):
-        p = p0.copy()
-        p[idx] = x
-        lhs, rhs = cc.sides(p)
-        lhs, rhs = lhs[involved], rhs[involved]
-        with np.errstate(invalid="ignore"):
-            bad = ~np.where(cc.strict[involved], lhs < rhs, lhs <= rhs)
-        gap = (lhs - rhs) / np.maximum(np.abs(lhs) + np.abs(rhs), 1e-300)
-        return float(np.sum(np.where(bad, np.nan_to_num(gap, nan=1.0) + 1.0, 0.0)))
+
+def _shrunk_jointly(violation, x0, lo, hi):
+    """The box ``(lo, hi)`` shrunk towards ``x0`` until no corner violates a constraint:
+    while a corner fails, the ends of that corner whose retreat (alone) reduces the
+    violation move 10 % towards ``x0`` (all ends if none helps); None after 200 rounds."""
+    n = len(x0)
+
+    def corners(a, b):
+        for sides in itertools.islice(itertools.product((0, 1), repeat=n), 4096):
+            yield sides, np.where(np.array(sides) == 1, b, a)
 
     for _ in range(200):
         a, b = np.where(np.isfinite(lo), lo, x0), np.where(np.isfinite(hi), hi, x0)
         shrink = np.zeros((n, 2), dtype=bool)
-        for sides in itertools.islice(itertools.product((0, 1), repeat=n), 4096):
-            c = np.where(np.array(sides) == 1, b, a)
+        for sides, c in corners(a, b):
             v = violation(c)
             if v == 0.0:
                 continue
@@ -188,11 +215,9 @@ def bounds(model, names, values=None, within=None):
                 if violation(back) < v:
                     shrink[j, sides[j]] = True
         if not shrink.any():
-            if all(violation(np.where(np.array(sd) == 1, b, a)) == 0.0 for sd in
-                   itertools.islice(itertools.product((0, 1), repeat=n), 4096)):
+            if all(violation(c) == 0.0 for _, c in corners(a, b)):
                 return lo, hi
             shrink[:] = True  # no single end helps: shrink them all
         lo = np.where(shrink[:, 0] & np.isfinite(lo), x0 + 0.9 * (lo - x0), lo)
         hi = np.where(shrink[:, 1] & np.isfinite(hi), x0 + 0.9 * (hi - x0), hi)
-    raise ModelError(f"model '{model.name}': no box around the current values of "
-                     f"{', '.join(names)} satisfies the constraints jointly")
+    return None
