@@ -91,13 +91,19 @@ KERNEL_FLAGS = ("-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
 CHUNK = 20_000
 
 # ---- outputs (ltdmodel.solvers.outputs) --------------------------------------------------
-#: output times per chunk when named quantities are computed from a Result's states: the
-#: memory of an evaluation is this many times (states + algebraics + names asked for),
-#: whatever the length of the run.  Building CasADi's map of a selection costs about
-#: 0.75 ms per time mapped (212 vehicles: 0.77 s for 1,024 times, 0.03 s for 64): small
-#: chunks, and the Python work per chunk is a few array copies
+#: bytes of one chunk of output times when named quantities are computed from a Result's
+#: states by numpy (ltdmodel.solvers.vectorised): the selection's work rows, its
+#: expressions and the names asked for, 8 bytes a value: the chunk's memory, whatever the
+#: length of the run (30 vehicles' summary: about 6,500 times a chunk)
+OUTPUT_CHUNK_BYTES = 24 * 2**20
+#: output times of each evaluation checked against CasADi's virtual machine (bit for bit)
+#: before the numpy program's values are used
+OUTPUT_VERIFY_TIMES = 8
+#: output times per chunk in the virtual machine (a selection numpy does not cover):
+#: building CasADi's map of a selection costs about 0.75 ms per time mapped (212
+#: vehicles: 0.77 s for 1,024 times, 0.03 s for 64): small chunks
 OUTPUT_CHUNK = 128
-#: chunks evaluated at once, each in a worker thread (CasADi releases the GIL)
+#: VM chunks evaluated at once, each in a worker thread (CasADi releases the GIL)
 OUTPUT_THREADS = 2
 #: selection functions (the expressions of a list of names) kept per model, most recent
 OUTPUT_FUNCTIONS = 32

@@ -8,46 +8,75 @@ an output of a component) is computed when asked for, and only the names asked f
 * a parameter is its value in the run;
 * anything else is evaluated by the model's selection function of just those names
   (:meth:`ltdmodel.compiler.model.Model.selection_function`, an SX Function whose
-  instructions are only those the names need) mapped over a fixed number of output
-  times (``OUTPUT_CHUNK``, ltdmodel.config) in CasADi's virtual machine, through a
-  FunctionBuffer whose inputs and output are numpy arrays (no DM conversion: about
-  0.1 us per value).
+  instructions are only those the names need).
 
-CasADi's evaluation releases the GIL, so ``OUTPUT_THREADS`` chunks are evaluated at once
-in worker threads while the caller uses the last one (formats it into the CSV, say).
-So an evaluation holds a few chunks of inputs and outputs, ``(OUTPUT_THREADS + 1) x
-OUTPUT_CHUNK x (states + algebraics + names)`` values at most, whatever the length of the
-run; :meth:`Selection.chunks` hands the values over chunk by chunk (``Result.to_csv``
-writes them so), and :meth:`Selection.evaluate` gathers them into one array of the names
-over the times.  The chunks are small (128 times) because building CasADi's map costs in
-proportion to the times mapped.
+The selection runs as numpy operations over many output times at once
+(:class:`ltdmodel.solvers.vectorised.Program`: one numpy call per instruction and chunk,
+CasADi's values bit for bit), in chunks of as many times as ``OUTPUT_CHUNK_BYTES``
+(ltdmodel.config) holds of its work rows, its expressions and the names: memory is
+bounded whatever the length of the run, and a summary's selection over 22,001 times is
+two or three chunks.  The first few times of each evaluation are checked against
+CasADi's virtual machine; a Function the numpy form does not cover (an instruction
+outside its tables) or that does not match runs in the VM as before: mapped over
+``OUTPUT_CHUNK`` times, through a FunctionBuffer whose inputs and output are numpy arrays,
+``OUTPUT_THREADS`` chunks at once in worker threads (CasADi's evaluation releases the GIL).
+
+:meth:`Selection.chunks` hands the values over chunk by chunk (``Result.to_csv`` writes
+them so), and :meth:`Selection.evaluate` gathers them into one array of the names over
+the times.
 """
 
 import threading
-from collections import deque
+from collections import OrderedDict, deque
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ltdmodel.config import OUTPUT_CHUNK, OUTPUT_THREADS
+from ltdmodel.config import (
+    OUTPUT_CHUNK,
+    OUTPUT_CHUNK_BYTES,
+    OUTPUT_FUNCTIONS,
+    OUTPUT_THREADS,
+    OUTPUT_VERIFY_TIMES,
+)
+from ltdmodel.solvers.vectorised import Program
+
+#: numpy programs of recent selection functions: (id(model), names) -> (Function, Program)
+_PROGRAMS = OrderedDict()
+
+
+def program(model, expressions):
+    """The :class:`Program` of ``model.selection_function(expressions)``, kept for the last
+    OUTPUT_FUNCTIONS selections (a sweep's repeated summaries build each once)."""
+    f = model.selection_function(expressions)
+    key = (id(model), tuple(expressions))
+    hit = _PROGRAMS.get(key)
+    if hit is not None and hit[0] is f:
+        _PROGRAMS.move_to_end(key)
+        return hit[1]
+    prog = _PROGRAMS[key] = (f, Program(f))
+    while len(_PROGRAMS) > OUTPUT_FUNCTIONS:
+        _PROGRAMS.popitem(last=False)
+    return prog[1]
 
 
 class Selection:
-    """The named quantities ``names`` of ``model`` over time chunks of ``chunk`` output
-    times (default ``OUTPUT_CHUNK``); ``known``: name -> its values over all the times,
-    already computed (copied, not evaluated); ``threads``: chunks evaluated at once
-    (default ``OUTPUT_THREADS``), each in a thread with buffers of its own.  ``calls``
-    counts the evaluations of the mapped function (one per chunk with an expression to
-    evaluate)."""
+    """The named quantities ``names`` of ``model`` over chunks of ``chunk`` output times
+    (default: as many as OUTPUT_CHUNK_BYTES holds in numpy, OUTPUT_CHUNK in the VM);
+    ``known``: name -> its values over all the times, already computed (copied, not
+    evaluated); ``threads``: VM chunks evaluated at once (default ``OUTPUT_THREADS``), each
+    in a thread with buffers of its own.  ``calls`` counts the evaluations (one per chunk
+    with an expression to evaluate); ``backend`` says which path evaluated ("numpy" or
+    "VM", None before any) and ``backend_reason`` why the VM."""
 
     def __init__(self, model, names, chunk=None, known=None, threads=None):
         self.model = model
         self.threads = max(1, int(threads or OUTPUT_THREADS))
         known = known or {}
         self.names = list(names)
-        self.chunk = int(chunk or OUTPUT_CHUNK)
-        if self.chunk < 1:
+        if chunk is not None and int(chunk) < 1:
             raise ValueError(f"output chunk must be at least 1 time, got {chunk}")
+        self._chunk = None if chunk is None else int(chunk)
         states = model._sindex
         algs = {n: j for j, n in enumerate(model.alg_names)}
         params = set(model.parameter_names)
@@ -69,12 +98,37 @@ class Selection:
                 expressions.append(n)
         self.expressions = expressions
         self.calls = 0
+        self.backend, self.backend_reason = None, ""
         self._lock = threading.Lock()
+        self._program = None
+        if expressions:
+            self._program = program(model, expressions)
+            if not self._program.supported:
+                self._use_vm(self._program.reason)
 
-    def _mapped(self):
-        """The selection function of the expressions mapped over one chunk of times."""
+    @property
+    def chunk(self):
+        """Output times per evaluation (see the class)."""
+        if self._chunk is not None:
+            return self._chunk
+        if self._program is None or self.backend == "VM":
+            return OUTPUT_CHUNK
+        rows = self._program.sz_w + len(self.expressions) + len(self.names)
+        return max(1, OUTPUT_CHUNK_BYTES // (8 * rows))
+
+    def _use_vm(self, reason):
+        self.backend, self.backend_reason = "VM", reason
+
+    def _spans(self, n):
+        k = self.chunk
+        return [(a, min(a + k, n)) for a in range(0, n, k)]
+
+    # -- the virtual machine ----------------------------------------------------------------
+    def _mapped(self, k=None):
+        """The selection function of the expressions mapped over ``k`` times (default one
+        chunk)."""
         f = self.model.selection_function(self.expressions)
-        return f.map("selection_chunk", "serial", self.chunk, [2], [])
+        return f.map("selection_chunk", "serial", k or self.chunk, [2], [])
 
     def _buffers(self, F, p):
         """A buffer of ``F`` (:meth:`_mapped`) over one chunk: its inputs (x, z and t per
@@ -113,13 +167,10 @@ class Selection:
             self.calls += 1
         return B["y"][:, :k]
 
-    def _evaluated(self, res, spans):
-        """The expressions' values of each span ``(a, b)`` in turn (None without
-        expressions), up to ``threads`` chunks evaluated ahead in worker threads, each
-        with buffers of its own, while the caller uses the last one."""
-        if not self.expressions:
-            yield from (None for _ in spans)
-            return
+    def _vm(self, res, spans):
+        """The expressions' values of each span in the VM, up to ``threads`` chunks
+        evaluated ahead in worker threads, each with buffers of its own, while the caller
+        uses the last one."""
         F = self._mapped()
         if self.threads == 1 or len(spans) == 1:
             B = self._buffers(F, res.p)
@@ -140,17 +191,56 @@ class Selection:
                     pending.append(pool.submit(work, todo.popleft()))
                 yield pending.popleft().result()
 
+    # -- numpy ------------------------------------------------------------------------------
+    def _numpy(self, res, a, b, out=None):
+        """The expressions over the output times a..b by the numpy program."""
+        self.calls += 1
+        return self._program([res.x[:, a:b], res.z[:, a:b], res.p, res.t[None, a:b]],
+                             b - a, out)
+
+    def _matches_vm(self, res, a, E):
+        """Whether the numpy values ``E`` of the times from ``a`` on are the VM's on the
+        first OUTPUT_VERIFY_TIMES of them (bit for bit, NaN for NaN)."""
+        k = min(OUTPUT_VERIFY_TIMES, E.shape[1])
+        F = self.model.selection_function(self.expressions).map(k)
+        R = np.asarray(F(res.x[:, a:a + k], res.z[:, a:a + k], res.p, res.t[None, a:a + k]))
+        return bool(np.array_equal(R, E[:, :k], equal_nan=True)
+                    and np.array_equal(np.signbit(R), np.signbit(E[:, :k])))
+
+    def _evaluated(self, res, spans):
+        """The expressions' values of each span ``(a, b)`` in turn (None without
+        expressions): numpy's, or the VM's (see the module)."""
+        if not self.expressions:
+            yield from (None for _ in spans)
+            return
+        if self.backend != "VM":
+            E = self._numpy(res, *spans[0])
+            if self._matches_vm(res, spans[0][0], E):
+                self.backend = "numpy"
+                yield E
+                out = np.empty_like(E)  # the following chunks reuse one array
+                for a, b in spans[1:]:
+                    yield self._numpy(res, a, b, out[:, :b - a])
+                return
+            self._use_vm("the numpy program's values differ from the VM's")
+            spans = self._spans(res.t.size)  # in the VM's chunks
+        self.backend = "VM"
+        yield from self._vm(res, spans)
+
     def chunks(self, res):
         """``(a, b, Y)`` for each chunk of output times ``a..b`` of ``res``: ``Y`` holds the
         names' values there (one row per name; valid until the next chunk)."""
         n = res.t.size
-        spans = [(a, min(a + self.chunk, n)) for a in range(0, n, self.chunk)]
-        out = np.empty((len(self.names), min(self.chunk, n)))
         take = {kind: (np.array([r for r, (k, _) in enumerate(self.rows) if k == kind],
                                 dtype=int),
                        [i for k, i in self.rows if k == kind]) for kind in "xzpe"}
         known = [(r, i) for r, (k, i) in enumerate(self.rows) if k == "k"]
-        for (a, b), E in zip(spans, self._evaluated(res, spans)):
+        out = None
+        a = 0
+        for E in self._evaluated(res, self._spans(n)):
+            b = min(n, a + (self.chunk if E is None else E.shape[1]))
+            if out is None or out.shape[1] < b - a:
+                out = np.empty((len(self.names), b - a))
             Y = out[:, :b - a]
             # one copy per kind of source, not per name (a summary reads hundreds)
             for kind, src in (("x", res.x), ("z", res.z), ("e", E)):
@@ -163,6 +253,7 @@ class Selection:
             for r, values in known:
                 Y[r] = values[a:b]
             yield a, b, Y
+            a = b
 
     def evaluate(self, res):
         """The names' values over all of ``res.t``: an array (len(names), len(t))."""

@@ -1,0 +1,240 @@
+"""An SX Function evaluated by numpy over many points at once, instruction by instruction.
+
+CasADi's virtual machine evaluates an SX Function one point (one output time) at a time,
+about 10 ns an instruction: a summary's selection of 15,691 instructions over a run of
+22,001 output times is 345 million of them, 2-4 s.  A
+:class:`Program` runs the same algorithm (``Function.instruction_id``, ``_input``,
+``_output``, ``_constant``) with each work-vector entry a numpy row over all the points of
+a chunk: one numpy call per instruction and chunk, the loop over the points in numpy's C.
+
+The values are CasADi's, bit for bit: the arithmetic (``+ - * /``, square root,
+comparisons, ``fmin``/``fmax``, ``fabs``, ...) is IEEE in both, and a function of the C
+library (exp, log1p, sin, tanh, pow, ...) runs in numpy's loop only where numpy gives
+CasADi's own values on a test set (:func:`numpy_matches`; numpy's SIMD ``tanh`` does not on
+AVX2, its AVX-512 exp and log do not either), otherwise through CasADi itself mapped over
+the row.  A Function with an instruction outside these tables is not vectorised
+(``Program.supported`` False, ``reason`` says which): the caller keeps the VM.
+"""
+
+import functools
+import math
+
+import casadi as ca
+import numpy as np
+
+#: exact in IEEE arithmetic: numpy's and C's results are the same bits
+_BINARY = {ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply,
+           ca.OP_DIV: np.true_divide, ca.OP_FMIN: np.fmin, ca.OP_FMAX: np.fmax,
+           ca.OP_LT: np.less, ca.OP_LE: np.less_equal, ca.OP_EQ: np.equal,
+           ca.OP_NE: np.not_equal, ca.OP_AND: np.logical_and, ca.OP_OR: np.logical_or,
+           ca.OP_COPYSIGN: np.copysign, ca.OP_FMOD: np.fmod}
+_UNARY = {ca.OP_NEG: np.negative, ca.OP_FABS: np.fabs, ca.OP_SQRT: np.sqrt,
+          ca.OP_SQ: np.square, ca.OP_NOT: np.logical_not, ca.OP_FLOOR: np.floor,
+          ca.OP_CEIL: np.ceil}
+#: functions of the C library: numpy's loop where it matches CasADi's values, else CasADi
+_LIBM_UNARY = {ca.OP_EXP: np.exp, ca.OP_LOG: np.log, ca.OP_LOG1P: np.log1p,
+               ca.OP_EXPM1: np.expm1, ca.OP_SIN: np.sin, ca.OP_COS: np.cos,
+               ca.OP_TAN: np.tan, ca.OP_ASIN: np.arcsin, ca.OP_ACOS: np.arccos,
+               ca.OP_ATAN: np.arctan, ca.OP_SINH: np.sinh, ca.OP_COSH: np.cosh,
+               ca.OP_TANH: np.tanh, ca.OP_ASINH: np.arcsinh, ca.OP_ACOSH: np.arccosh,
+               ca.OP_ATANH: np.arctanh, ca.OP_ERF: None}
+_LIBM_BINARY = {ca.OP_POW: np.power, ca.OP_CONSTPOW: np.power, ca.OP_ATAN2: np.arctan2,
+                ca.OP_HYPOT: np.hypot}
+#: Python's math functions of the same ops (the C library's, one value at a time): where
+#: numpy's do not match, these do at about 60 ns a value, against CasADi's map at 400 ns
+_MATH = {ca.OP_EXP: math.exp, ca.OP_LOG: math.log, ca.OP_LOG1P: math.log1p,
+         ca.OP_EXPM1: math.expm1, ca.OP_SIN: math.sin, ca.OP_COS: math.cos,
+         ca.OP_TAN: math.tan, ca.OP_ASIN: math.asin, ca.OP_ACOS: math.acos,
+         ca.OP_ATAN: math.atan, ca.OP_SINH: math.sinh, ca.OP_COSH: math.cosh,
+         ca.OP_TANH: math.tanh, ca.OP_ASINH: math.asinh, ca.OP_ACOSH: math.acosh,
+         ca.OP_ATANH: math.atanh, ca.OP_ERF: math.erf, ca.OP_POW: math.pow,
+         ca.OP_CONSTPOW: math.pow, ca.OP_ATAN2: math.atan2}
+_OP_NAMES = {getattr(ca, a): a[3:].lower() for a in dir(ca) if a.startswith("OP_")}
+
+
+def _test_values():
+    """Arguments on which numpy's version of a library function is compared with
+    CasADi's: a dense sweep of the usual range, wide magnitudes, and the special values."""
+    wide = np.logspace(-300, 300, 1201)
+    return np.concatenate([np.linspace(-50.0, 50.0, 20001), np.linspace(-1.0, 1.0, 4001),
+                           wide, -wide, [0.0, -0.0, np.inf, -np.inf, np.nan, 745.2, -745.2,
+                                         709.8, 1e-320]])
+
+
+def _same_bits(a, b):
+    return bool(np.all((a == b) & (np.signbit(a) == np.signbit(b))
+                       | (np.isnan(a) & np.isnan(b))))
+
+
+def _test_args(op):
+    x = _test_values()
+    return [x] if op in _LIBM_UNARY else [x, np.roll(x, 7919)]
+
+
+@functools.cache
+def numpy_matches(op):
+    """Whether numpy's function for the op code ``op`` gives CasADi's values (the same
+    bits, NaN for NaN) on :func:`_test_values` (binary ops: on pairs of them)."""
+    ufunc = _LIBM_UNARY.get(op) or _LIBM_BINARY.get(op)
+    if ufunc is None:
+        return False
+    args = _test_args(op)
+    with np.errstate(all="ignore"):
+        mine = ufunc(*args)
+    return _same_bits(mine, _casadi_op(op, args[0].size)(*args))
+
+
+@functools.cache
+def math_matches(op):
+    """Whether Python's math function of ``op`` gives CasADi's values on the test values
+    where it gives any (it raises where C returns NaN or inf: :func:`_by_math` then
+    leaves the row to CasADi)."""
+    fn = _MATH.get(op)
+    if fn is None:
+        return False
+    args = _test_args(op)
+    ok = np.ones(args[0].size, bool)
+    mine = np.empty(args[0].size)
+    for k, a in enumerate(zip(*[r.tolist() for r in args])):
+        try:
+            mine[k] = fn(*a)
+        except (ValueError, OverflowError):
+            ok[k] = False
+    ref = _casadi_op(op, args[0].size)(*args)
+    return bool(ok.any()) and _same_bits(mine[ok], ref[ok])
+
+
+@functools.lru_cache(maxsize=64)
+def _casadi_op(op, n):
+    """The single op ``op`` mapped by CasADi over ``n`` points: a callable of numpy rows
+    returning a new row (CasADi's own values, by construction)."""
+    u, v = ca.SX.sym("u"), ca.SX.sym("v")
+    if op in _LIBM_UNARY:
+        f = ca.Function("op", [u], [ca.SX.unary(op, u)])
+    else:
+        f = ca.Function("op", [u, v], [ca.SX.binary(op, u, v)])
+    F = f.map(n)
+
+    def call(*rows):
+        return np.asarray(F(*[r[None, :] for r in rows])).ravel()
+    return call
+
+
+def _if_else_zero(c, y, out):
+    """CasADi's ``if_else_zero(c, y)``: 0 where c == 0, else y (NaN where c is NaN)."""
+    np.copyto(out, np.where(c == 0, 0.0, y))
+
+
+def _sign(x, out):
+    """CasADi's sign: -1 below 0, 1 above, x itself at 0 (signed) and NaN."""
+    r = np.sign(x)
+    np.copyto(r, x, where=(x == 0))
+    np.copyto(out, r)
+
+
+def _twice(x, out):
+    np.multiply(x, 2.0, out)
+
+
+def _libm(op):
+    """The evaluation of a library function's op: numpy's ufunc if it matches CasADi's
+    values (numpy_matches), else Python's math function value by value (math_matches),
+    else CasADi's map of the op over the row."""
+    if numpy_matches(op):
+        return _LIBM_UNARY.get(op) or _LIBM_BINARY[op]
+    if math_matches(op):
+        return functools.partial(_by_math, op)
+
+    def through_casadi(*rows):
+        *args, out = rows
+        np.copyto(out, _casadi_op(op, out.size)(*args))
+    return through_casadi
+
+
+def _by_math(op, *rows):
+    """The op by Python's math function, value by value; a row where it raises (a domain
+    or range error, where C gives NaN or inf) by CasADi's map."""
+    *args, out = rows
+    fn = _MATH[op]
+    try:
+        out[:] = [fn(*a) for a in zip(*[r.tolist() for r in args])]
+    except (ValueError, OverflowError):
+        np.copyto(out, _casadi_op(op, out.size)(*args))
+
+
+_SPECIAL = {ca.OP_IF_ELSE_ZERO: (_if_else_zero, 2), ca.OP_SIGN: (_sign, 1),
+            ca.OP_TWICE: (_twice, 1)}
+
+
+class Program:
+    """The algorithm of the SX Function ``f`` (inputs: rows of values per point, or a
+    vector shared by all points; one dense column output) as numpy operations.
+    ``supported``: False when ``f`` has an instruction outside the tables (``reason``
+    names it); ``sz_w``: its work-vector entries (a row each during an evaluation)."""
+
+    def __init__(self, f):
+        self.f = f
+        self.sz_w = f.sz_w()
+        self.n_out = f.size1_out(0)
+        # the output's row of each of its non-zeros (an observable may be a structural 0)
+        self.rows = f.sparsity_out(0).row()
+        self.dense = len(self.rows) == self.n_out
+        self.supported, self.reason = True, ""
+        self.steps = []  # (kind, function or value, input slots, output slots)
+        for k in range(f.n_instructions()):
+            op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+            step = self._step(op, i, o, k)
+            if step is None:
+                self.supported = False
+                self.reason = f"instruction {k} ({_OP_NAMES.get(op, op)}) has no numpy form"
+                self.steps = []
+                return
+            self.steps.append(step)
+
+    def _step(self, op, i, o, k):
+        if op == ca.OP_INPUT:
+            return ("in", None, i, o)
+        if op == ca.OP_OUTPUT:
+            return ("out", None, i, o)
+        if op == ca.OP_CONST:
+            return ("const", float(self.f.instruction_constant(k)), i, o)
+        if op in _BINARY:
+            return ("op", _BINARY[op], i[:2], o)
+        if op in _UNARY:
+            return ("op", _UNARY[op], i[:1], o)
+        if op in _SPECIAL:
+            fn, n = _SPECIAL[op]
+            return ("op", fn, i[:n], o)
+        if op in _LIBM_UNARY:
+            return ("op", _libm(op), i[:1], o)
+        if op in _LIBM_BINARY:
+            return ("op", _libm(op), i[:2], o)
+        return None
+
+    def __call__(self, inputs, n, out=None):
+        """The output over ``n`` points, an array (n_out, n) (``out`` if given):
+        ``inputs``, one per input of ``f``, each an array (its rows, n) or a vector shared
+        by all the points."""
+        W = np.empty((self.sz_w, n))
+        w = list(W)
+        Y = np.empty((self.n_out, n)) if out is None else out
+        if not self.dense:
+            Y[:] = 0.0
+        calls = []
+        for kind, fn, i, o in self.steps:
+            if kind == "op":
+                calls.append((fn, (*[w[j] for j in i], w[o[0]])))
+            elif kind == "in":
+                src = inputs[i[0]]
+                if src.ndim == 1:
+                    calls.append((w[o[0]].fill, (float(src[i[1]]),)))
+                else:
+                    calls.append((np.copyto, (w[o[0]], src[i[1]])))
+            elif kind == "const":
+                calls.append((w[o[0]].fill, (fn,)))
+            else:
+                calls.append((np.copyto, (Y[self.rows[o[1]]], w[i[0]])))
+        with np.errstate(all="ignore"):  # CasADi's values: inf and NaN where C gives them
+            for fn, args in calls:
+                fn(*args)
+        return Y
