@@ -75,11 +75,12 @@ def energy_output_names(prefix=""):
     return [prefix + n for n in ENERGY_OUTPUTS.values()] + [prefix + "kinetic_energy"]
 
 
-def energy_MJ(res, upto=None, prefix=""):
+def energy_MJ(res, upto=None, prefix="", values=None):
     """Work (MJ) done on the train by each group of forces over ``res.t`` (up to time
     ``upto`` s if given), and ``kinetic_change`` (MJ); the first five sum to the last.
-    ``prefix``: the train's path in the model ('' when the train is the root)."""
-    Y = series(res, energy_output_names(prefix))
+    ``prefix``: the train's path in the model ('' when the train is the root); ``values``:
+    name -> row already evaluated (components.train.outputs.series)."""
+    Y = series(res, energy_output_names(prefix), values)
     t = res.t
     keep = t <= upto if upto is not None else np.ones(t.size, bool)
     t = t[keep]

@@ -27,6 +27,7 @@ have no geometry has no lateral outputs; ``lateral_summary`` says which types.
 
 import casadi as ca
 import numpy as np
+from ltdmodel.components.train.outputs import series
 from ltdmodel.components.vehicles import curving
 
 #: the summary keys, all None on a route without curves
@@ -83,13 +84,30 @@ def declare_lateral_outputs(train):
 
 
 
-def lateral_summary(train, res):
+def _declared(train):
+    return getattr(train, "lateral", None) or {"coupler": [], "LV": []}
+
+
+def lateral_names(train):
+    """The names :func:`lateral_summary` reads: the lateral coupler forces, the wheel
+    L/V and the track positions of the vehicles that have one."""
+    lateral = _declared(train)
+    return ([n for _, n in lateral["coupler"]] + [n for _, n in lateral["LV"]]
+            + [f"trk{k}.s" for k, _ in lateral["LV"]])
+
+
+def lateral_summary(train, res, values=None):
     """(the summary's SUMMARY_KEYS, warnings) of a run: the largest wheel L/V with its
     vehicle, time and the vehicle's track position, and the largest lateral coupler force
     (kN, magnitude); all None without lateral outputs (a route without curves).  Warns
-    above curving.LV_LIMIT, of an unloaded wheel, and of the types without geometry."""
+    above curving.LV_LIMIT, of an unloaded wheel, and of the types without geometry.
+    ``values``: name -> row of :func:`lateral_names` already evaluated (a summary's one
+    pass), else they are evaluated here."""
     out = dict.fromkeys(SUMMARY_KEYS)
-    lateral = getattr(train, "lateral", None) or {"coupler": [], "LV": []}
+    lateral = _declared(train)
+    if values is None:
+        names = lateral_names(train)
+        values = dict(zip(names, res.evaluate(names))) if names else {}
     warnings = []
     missing = sorted({t.name for t in train.types if t.geometry is None})
     if train.track.curved and missing:
@@ -97,11 +115,11 @@ def lateral_summary(train, res):
                         f"{', '.join(missing)} or coupled to them: their catalogue entries "
                         "have no [TYPE.geometry] table")
     if lateral["coupler"]:
-        Y = res.evaluate([n for _, n in lateral["coupler"]])
+        Y = series(res, [n for _, n in lateral["coupler"]], values)
         out["max_lateral_coupler_kN"] = float(np.abs(Y).max() / 1e3)
     if lateral["LV"]:
         ks = [k for k, _ in lateral["LV"]]
-        Y = res.evaluate([n for _, n in lateral["LV"]] + [f"trk{k}.s" for k in ks])
+        Y = series(res, [n for _, n in lateral["LV"]] + [f"trk{k}.s" for k in ks], values)
         LV, S = Y[:len(ks)], Y[len(ks):]
         j, i = np.unravel_index(int(np.argmax(LV)), LV.shape)
         out.update({"max_LV": float(LV[j, i]), "max_LV_vehicle": ks[j],

@@ -34,10 +34,21 @@ import numpy as np
 STOP_SPEED = 0.01
 
 
-def series(res, names):
+def series(res, names, values=None):
     """Selected named quantities over res.t (rows in the order of names), computed on
-    demand from the run's states, only these names (``Result.evaluate``)."""
-    return res.evaluate(list(names))
+    demand from the run's states, only these names (``Result.evaluate``); ``values``:
+    name -> row already evaluated (a summary's one pass: :func:`evaluated`), used when it
+    holds every name."""
+    names = list(names)
+    if values is not None and all(n in values for n in names):
+        return np.array([values[n] for n in names]).reshape(len(names), res.t.size)
+    return res.evaluate(names)
+
+
+def evaluated(res, names):
+    """name -> row of ``names`` over res.t, from one evaluation of them all."""
+    names = list(dict.fromkeys(names))
+    return dict(zip(names, res.evaluate(names)))
 
 
 def stop_time(t, v, speed=STOP_SPEED):
@@ -330,23 +341,39 @@ def _first_crossing(t, y, level, t0):
     return float(t[i - 1] + (level - y0) / (y1 - y0) * (t[i] - t[i - 1]))
 
 
-def brake_timing(train, res):
+def brake_timing_names(train, res):
+    """The names :func:`brake_timing` reads: per brake its pipe pressure (``.pipe``) or,
+    for the single application of the calibrated brake, its local reduction
+    (``.reduction``), and its cylinder pressure (``.p``)."""
+    names = []
+    for b in train.brakes:
+        pipe = f"{b.name}.pipe"
+        names += [pipe if pipe in res else f"{b.name}.reduction", f"{b.name}.p"]
+    return names
+
+
+def brake_timing(train, res, values=None):
     """The brake-timing keys of a run's JSON for either brake model: ``brake_model``;
     ``pipe_drop_time_s``: for each wagon with a valve, head first, the time after the first
     brake command at which its pipe pressure is first PIPE_DROP below its charged value
     (its value at t = 0), None if never; ``cylinder_half_time_s``: the time after the
     first brake command at which its cylinder first reaches 50 % of its largest pressure
-    in the run, None if it never rises (largest below 1 kPa) or no command takes effect."""
+    in the run, None if it never rises (largest below 1 kPa) or no command takes effect.
+    ``values``: name -> row of :func:`brake_timing_names` already evaluated (else they are
+    evaluated here, in one pass)."""
     t = res.t
     t0 = first_brake_time(train, res)
     drops, halves = [], []
     p0 = _run_value(res, "pipe_pressure", train.brake_data.pipe_pressure)
+    names = brake_timing_names(train, res)
+    if values is None or not all(n in values for n in names):
+        values = evaluated(res, names)
     for b in train.brakes:
-        if f"{b.name}.pipe" in res:
-            pipe = res[f"{b.name}.pipe"]
+        if f"{b.name}.pipe" in values:
+            pipe = values[f"{b.name}.pipe"]
         else:  # the single application of the calibrated brake: its local reduction
-            pipe = p0 - res[f"{b.name}.reduction"]
-        cyl = res[f"{b.name}.p"]
+            pipe = p0 - values[f"{b.name}.reduction"]
+        cyl = values[f"{b.name}.p"]
         if t0 is None:
             drops.append(None)
             halves.append(None)

@@ -21,8 +21,15 @@ from ltdmodel.components.data import catalogue as cat
 from ltdmodel.components.data.consist import load_consist, load_route
 from ltdmodel.components.data.record import read_record
 from ltdmodel.components.train.energy import energy_MJ, energy_output_names
-from ltdmodel.components.train.lateral import lateral_summary
-from ltdmodel.components.train.outputs import brake_timing, force_extremes, run_warnings, series
+from ltdmodel.components.train.lateral import lateral_names, lateral_summary
+from ltdmodel.components.train.outputs import (
+    brake_timing,
+    brake_timing_names,
+    evaluated,
+    force_extremes,
+    run_warnings,
+    series,
+)
 from ltdmodel.components.train.spec import PARAMETERS, TOLERANCES
 from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - for ltd sweep
 
@@ -132,11 +139,14 @@ def summarise(train, res):
     n = train.n_vehicles
     speeds = [f"veh{k}.v" for k in range(1, n + 1)]
     forces = train.coupling_force_names()
-    # one evaluation of everything the summary reads: the energy's powers share the coupler
-    # forces' expressions, and energy_MJ below finds its rows already computed (the Result
-    # keeps them)
-    Y = series(res, ["s_head"] + speeds + forces + energy_output_names())
-    s_head, V, F = Y[0], Y[1:n + 1], Y[n + 1:n + 1 + len(forces)]
+    # one evaluation of everything the summary reads (its parts share expressions: the
+    # energy's powers and the lateral forces the coupler forces'), handed to each part
+    names = ["s_head"] + speeds + forces + energy_output_names() + lateral_names(train)
+    if train.brakes:
+        names += brake_timing_names(train, res)
+    values = evaluated(res, names)
+    s_head = values["s_head"]
+    V, F = series(res, speeds, values), series(res, forces, values)
     out = {"name": train.name, "description": train.describe(), "n_vehicles": n,
            "t_end_s": float(res.t[-1]), "dt_s": float(res.t[1] - res.t[0])}
     if train.couplings:
@@ -149,13 +159,13 @@ def summarise(train, res):
         "distance_m": float(s_head[-1] - s_head[0]),
         "wall_time_s": float(res.wall_time),
         "solver_steps": int(res.stats.get("nsteps", 0)),
-        "energy_MJ": energy_MJ(res),
+        "energy_MJ": energy_MJ(res, values=values),
         "warnings": warnings,
         "overspeed": overspeed,
     })
     if train.brakes:
-        out.update(brake_timing(train, res))
-    lateral, lateral_warnings = lateral_summary(train, res)
+        out.update(brake_timing(train, res, values))
+    lateral, lateral_warnings = lateral_summary(train, res, values)
     out.update(lateral)
     out["warnings"] += lateral_warnings
     return out

@@ -100,9 +100,12 @@ class Selection:
         self.calls = 0
         self.backend, self.backend_reason = None, ""
         self._lock = threading.Lock()
-        self._program = None
-        if expressions:
-            self._program = program(model, expressions)
+        self._program = None  # built when first evaluated (:meth:`_prepare`)
+
+    def _prepare(self):
+        """The numpy program of the expressions, once (the VM if it has none)."""
+        if self.expressions and self._program is None and self.backend is None:
+            self._program = program(self.model, self.expressions)
             if not self._program.supported:
                 self._use_vm(self._program.reason)
 
@@ -192,11 +195,12 @@ class Selection:
                 yield pending.popleft().result()
 
     # -- numpy ------------------------------------------------------------------------------
-    def _numpy(self, res, a, b, out=None):
-        """The expressions over the output times a..b by the numpy program."""
+    def _numpy(self, res, a, b):
+        """The expressions over the output times a..b by the numpy program (valid until
+        its next evaluation)."""
         self.calls += 1
         return self._program([res.x[:, a:b], res.z[:, a:b], res.p, res.t[None, a:b]],
-                             b - a, out)
+                             b - a)
 
     def _matches_vm(self, res, a, E):
         """Whether the numpy values ``E`` of the times from ``a`` on are the VM's on the
@@ -217,10 +221,12 @@ class Selection:
             E = self._numpy(res, *spans[0])
             if self._matches_vm(res, spans[0][0], E):
                 self.backend = "numpy"
-                yield E
-                out = np.empty_like(E)  # the following chunks reuse one array
-                for a, b in spans[1:]:
-                    yield self._numpy(res, a, b, out[:, :b - a])
+                try:
+                    yield E
+                    for a, b in spans[1:]:
+                        yield self._numpy(res, a, b)
+                finally:
+                    self._program.release()
                 return
             self._use_vm("the numpy program's values differ from the VM's")
             spans = self._spans(res.t.size)  # in the VM's chunks
@@ -231,6 +237,7 @@ class Selection:
         """``(a, b, Y)`` for each chunk of output times ``a..b`` of ``res``: ``Y`` holds the
         names' values there (one row per name; valid until the next chunk)."""
         n = res.t.size
+        self._prepare()
         take = {kind: (np.array([r for r, (k, _) in enumerate(self.rows) if k == kind],
                                 dtype=int),
                        [i for k, i in self.rows if k == kind]) for kind in "xzpe"}

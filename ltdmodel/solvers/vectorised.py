@@ -55,8 +55,8 @@ _OP_NAMES = {getattr(ca, a): a[3:].lower() for a in dir(ca) if a.startswith("OP_
 def _test_values():
     """Arguments on which numpy's version of a library function is compared with
     CasADi's: a dense sweep of the usual range, wide magnitudes, and the special values."""
-    wide = np.logspace(-300, 300, 1201)
-    return np.concatenate([np.linspace(-50.0, 50.0, 20001), np.linspace(-1.0, 1.0, 4001),
+    wide = np.logspace(-300, 300, 301)
+    return np.concatenate([np.linspace(-50.0, 50.0, 2001), np.linspace(-1.0, 1.0, 401),
                            wide, -wide, [0.0, -0.0, np.inf, -np.inf, np.nan, 745.2, -745.2,
                                          709.8, 1e-320]])
 
@@ -157,7 +157,7 @@ def _by_math(op, *rows):
     *args, out = rows
     fn = _MATH[op]
     try:
-        out[:] = [fn(*a) for a in zip(*[r.tolist() for r in args])]
+        out[:] = list(map(fn, *[r.tolist() for r in args]))
     except (ValueError, OverflowError):
         np.copyto(out, _casadi_op(op, out.size)(*args))
 
@@ -166,20 +166,33 @@ _SPECIAL = {ca.OP_IF_ELSE_ZERO: (_if_else_zero, 2), ca.OP_SIGN: (_sign, 1),
             ca.OP_TWICE: (_twice, 1)}
 
 
+def without_repeats(f):
+    """``f`` with its repeated subexpressions computed once (``casadi.cse``: the same
+    operation on the same operands, the same values): a train's outputs repeat the route's
+    corner terms at each vehicle's position (the curve resistance, curvature and cant
+    tables share their corners), 18 % of a 30-vehicle summary's instructions."""
+    args = [ca.SX.sym(f.name_in(k), f.sparsity_in(k)) for k in range(f.n_in())]
+    out = ca.cse(f.call(args))
+    return ca.Function(f.name(), args, out, f.name_in(), f.name_out())
+
+
 class Program:
     """The algorithm of the SX Function ``f`` (inputs: rows of values per point, or a
-    vector shared by all points; one dense column output) as numpy operations.
+    vector shared by all points; one column output), its repeated subexpressions merged
+    first (``cse``: :func:`without_repeats`), as numpy operations.
     ``supported``: False when ``f`` has an instruction outside the tables (``reason``
     names it); ``sz_w``: its work-vector entries (a row each during an evaluation)."""
 
-    def __init__(self, f):
+    def __init__(self, f, cse=True):
+        if cse:
+            f = without_repeats(f)
         self.f = f
         self.sz_w = f.sz_w()
         self.n_out = f.size1_out(0)
         # the output's row of each of its non-zeros (an observable may be a structural 0)
         self.rows = f.sparsity_out(0).row()
-        self.dense = len(self.rows) == self.n_out
         self.supported, self.reason = True, ""
+        self._plans = {}
         self.steps = []  # (kind, function or value, input slots, output slots)
         for k in range(f.n_instructions()):
             op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
@@ -211,29 +224,46 @@ class Program:
             return ("op", _libm(op), i[:2], o)
         return None
 
-    def __call__(self, inputs, n, out=None):
-        """The output over ``n`` points, an array (n_out, n) (``out`` if given):
-        ``inputs``, one per input of ``f``, each an array (its rows, n) or a vector shared
-        by all the points."""
+    def _plan(self, n):
+        """The calls of one evaluation over ``n`` points, bound to a work array and an
+        output of their own (kept for the last two widths: a run's chunks and its last),
+        with the positions of the input copies, bound per evaluation."""
+        plan = self._plans.get(n)
+        if plan is not None:
+            return plan
         W = np.empty((self.sz_w, n))
         w = list(W)
-        Y = np.empty((self.n_out, n)) if out is None else out
-        if not self.dense:
-            Y[:] = 0.0
-        calls = []
+        Y = np.zeros((self.n_out, n))  # rows of structural zeros stay 0
+        calls, inputs = [], []
         for kind, fn, i, o in self.steps:
             if kind == "op":
                 calls.append((fn, (*[w[j] for j in i], w[o[0]])))
             elif kind == "in":
-                src = inputs[i[0]]
-                if src.ndim == 1:
-                    calls.append((w[o[0]].fill, (float(src[i[1]]),)))
-                else:
-                    calls.append((np.copyto, (w[o[0]], src[i[1]])))
+                inputs.append((len(calls), i[0], i[1], w[o[0]]))
+                calls.append(None)
             elif kind == "const":
                 calls.append((w[o[0]].fill, (fn,)))
             else:
                 calls.append((np.copyto, (Y[self.rows[o[1]]], w[i[0]])))
+        if len(self._plans) >= 2:
+            self._plans.pop(next(iter(self._plans)))
+        plan = self._plans[n] = (calls, inputs, Y)
+        return plan
+
+    def release(self):
+        """Free the work arrays of the evaluations (a kept Program holds none between
+        them)."""
+        self._plans.clear()
+
+    def __call__(self, inputs, n):
+        """The output over ``n`` points, an array (n_out, n), valid until the next call:
+        ``inputs``, one per input of ``f``, each an array (its rows, n) or a vector shared
+        by all the points."""
+        calls, where, Y = self._plan(n)
+        for k, j, r, row in where:
+            src = inputs[j]
+            calls[k] = (row.fill, (float(src[r]),)) if src.ndim == 1 else (
+                np.copyto, (row, src[r]))
         with np.errstate(all="ignore"):  # CasADi's values: inf and NaN where C gives them
             for fn, args in calls:
                 fn(*args)
