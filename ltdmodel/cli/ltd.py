@@ -45,12 +45,13 @@ def main(argv=None):
     run = sub.add_parser("run", help="run a study: ltd run NAME --help")
     studies = run.add_subparsers(dest="study", required=True, metavar="NAME")
     loaded, parsers = {}, {}
-    wanted = None
     argv = sys.argv[1:] if argv is None else list(argv)
-    if len(argv) >= 2 and argv[0] == "run":
-        wanted = argv[1]
+    # a study's module is imported only when it is run (or `ltd run` lists them all):
+    # importing every study costs ~0.4 s (identify-gear imports scipy.optimize)
+    wanted = argv[1] if len(argv) >= 2 and argv[0] == "run" else None
+    load_all = bool(argv) and argv[0] == "run" and wanted is None
     for name, ep in sorted(eps.items()):
-        if wanted is not None and name != wanted:
+        if name != wanted and not load_all:
             studies.add_parser(name)
             continue
         study = ep.load()
