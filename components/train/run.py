@@ -11,6 +11,7 @@ and the energy balance; a figure that fails is a warning in the summary, so that
 can never lose a finished run.
 """
 
+import functools
 import threading
 import time as _time
 from dataclasses import dataclass
@@ -34,7 +35,9 @@ from ltdmodel.components.train.spec import PARAMETERS, TOLERANCES
 from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - for ltd sweep
 
 import ltdmodel as ltd
+from ltdmodel.config import OUTPUT_WORKERS
 from ltdmodel.errors import ModelError
+from ltdmodel.solvers.forked import in_forks
 from ltdmodel.solvers.timing import run_times
 
 
@@ -210,10 +213,12 @@ def _import_pyplot():
         pass
 
 
-def plots(train, res, summary, out):
+def plots(train, res, summary, out, workers=None):
     """The standard figures (FIGURES, those that apply to the train), written to the folder
     ``out``; returns their paths.  A figure that fails is not drawn and does not stop the
-    others: a warning naming it is appended to ``summary["warnings"]``."""
+    others: a warning naming it is appended to ``summary["warnings"]``.  The figures are
+    drawn by ``workers`` processes at once (default OUTPUT_WORKERS: this one and forked
+    children, ltdmodel.solvers.forked), each figure whole in one of them."""
     for thread in _PRELOAD:  # matplotlib imported during the run
         thread.join()
     import matplotlib
@@ -223,20 +228,30 @@ def plots(train, res, summary, out):
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    figures = _figures(train, res, summary)
+    done = in_forks([functools.partial(_figure_file, plt, draw, out / name)
+                     for name, draw in figures],
+                    OUTPUT_WORKERS if workers is None else workers)
     figs = []
-    for name, draw in _figures(train, res, summary):
-        before = set(plt.get_fignums())
-        try:
-            fig = draw(plt)
-            fig.savefig(out / name, dpi=110, bbox_inches="tight")
-        except Exception as err:  # noqa: BLE001 - a figure must never lose the run
-            summary.setdefault("warnings", []).append(figure_warning(name, err))
-            continue
-        finally:
-            for num in set(plt.get_fignums()) - before:
-                plt.close(num)
-        figs.append(str(out / name))
+    for (name, _), path in zip(figures, done):
+        if isinstance(path, Exception):
+            summary.setdefault("warnings", []).append(figure_warning(name, path))
+        else:
+            figs.append(path)
     return figs
+
+
+def _figure_file(plt, draw, path):
+    """Draw one figure (``draw(plt) -> Figure``) into ``path``; returns the path as text.
+    Every figure the drawing opened is closed, whether it succeeds or not."""
+    before = set(plt.get_fignums())
+    try:
+        fig = draw(plt)
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+    finally:
+        for num in set(plt.get_fignums()) - before:
+            plt.close(num)
+    return str(path)
 
 
 def figure_warning(name, err):

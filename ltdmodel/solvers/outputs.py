@@ -122,9 +122,9 @@ class Selection:
     def _use_vm(self, reason):
         self.backend, self.backend_reason = "VM", reason
 
-    def _spans(self, n):
+    def _spans(self, start, stop):
         k = self.chunk
-        return [(a, min(a + k, n)) for a in range(0, n, k)]
+        return [(a, min(a + k, stop)) for a in range(start, stop, k)]
 
     # -- the virtual machine ----------------------------------------------------------------
     def _mapped(self, k=None):
@@ -229,22 +229,23 @@ class Selection:
                     self._program.release()
                 return
             self._use_vm("the numpy program's values differ from the VM's")
-            spans = self._spans(res.t.size)  # in the VM's chunks
+            spans = self._spans(spans[0][0], spans[-1][1])  # in the VM's chunks
         self.backend = "VM"
         yield from self._vm(res, spans)
 
-    def chunks(self, res):
-        """``(a, b, Y)`` for each chunk of output times ``a..b`` of ``res``: ``Y`` holds the
-        names' values there (one row per name; valid until the next chunk)."""
-        n = res.t.size
+    def chunks(self, res, start=0, stop=None):
+        """``(a, b, Y)`` for each chunk of output times ``a..b`` of ``res`` (those from
+        ``start`` to ``stop``, default all): ``Y`` holds the names' values there (one row
+        per name; valid until the next chunk)."""
+        n = res.t.size if stop is None else stop
         self._prepare()
         take = {kind: (np.array([r for r, (k, _) in enumerate(self.rows) if k == kind],
                                 dtype=int),
                        [i for k, i in self.rows if k == kind]) for kind in "xzpe"}
         known = [(r, i) for r, (k, i) in enumerate(self.rows) if k == "k"]
         out = None
-        a = 0
-        for E in self._evaluated(res, self._spans(n)):
+        a = start
+        for E in self._evaluated(res, self._spans(start, n)):
             b = min(n, a + (self.chunk if E is None else E.shape[1]))
             if out is None or out.shape[1] < b - a:
                 out = np.empty((len(self.names), b - a))

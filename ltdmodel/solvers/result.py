@@ -1,12 +1,16 @@
 """Result of a simulation: the states of a run, named quantities on demand, export."""
 
 import csv
+import functools
+import os
+import shutil
 import zipfile
 
 import numpy as np
 
-from ltdmodel.config import NPZ_NAMES_PER_PASS
+from ltdmodel.config import NPZ_NAMES_PER_PASS, OUTPUT_WORKERS
 from ltdmodel.errors import ModelError
+from ltdmodel.solvers.forked import can_fork, in_forks
 from ltdmodel.solvers.outputs import Selection
 
 
@@ -110,22 +114,58 @@ class Result:
                 self.model.observable_index(n)  # raises with suggestions
         return names
 
-    def to_csv(self, path, names=None, chunk=None):
+    def to_csv(self, path, names=None, chunk=None, workers=None):
         """Write ``t`` and the chosen quantities (default all) as CSV, units in the header.
 
         The values are computed and written one chunk of output times at a time
         (:meth:`selection`), each number as Python's ``repr`` (the shortest text that
         reads back to the same double, as the csv module writes it), so memory stays at
-        one chunk however long the run."""
+        one chunk however long the run.  The text of ``workers`` (default OUTPUT_WORKERS)
+        consecutive parts of the run is made at once, the first here, the others in forked
+        processes each into a file of its own beside ``path`` (``ltdmodel.solvers.forked``),
+        appended in order: the same file."""
         names = self._columns(names)
         info = self.model.info
+        n = self.t.size
+        parts = max(1, min(OUTPUT_WORKERS if workers is None else int(workers), n))
+        if not can_fork():
+            parts = 1
+        bounds = [n * k // parts for k in range(parts + 1)]
         with open(path, "w", newline="") as fh:
             csv.writer(fh).writerow(["t [s]"] + [f"{n} [{info[n].unit}]" if n in info else n
                                                  for n in names])
+            fh.flush()  # nothing buffered is inherited by a forked part
+            tasks = [functools.partial(self._csv_part, path, names, chunk, k, a, b,
+                                       fh if k == 0 else None)
+                     for k, (a, b) in enumerate(zip(bounds, bounds[1:]))]
+            done = in_forks(tasks, parts)
+            try:
+                for part in done:
+                    if isinstance(part, Exception):
+                        raise part
+                for part in done[1:]:
+                    with open(part, newline="") as src:
+                        shutil.copyfileobj(src, fh)
+            finally:
+                for part in done[1:]:
+                    if isinstance(part, str) and os.path.exists(part):
+                        os.remove(part)
+
+    def _csv_part(self, path, names, chunk, k, a, b, fh=None):
+        """The CSV rows of the output times a..b, into ``fh`` or (``fh`` None) into the
+        file ``path.part{k}``, whose name is returned."""
+        part = None if fh is not None else f"{path}.part{k}"
+        out = fh if fh is not None else open(part, "w", newline="")
+        try:
             row = ",".join(["%r"] * (len(names) + 1))
-            for a, b, Y in self.selection(names, chunk, self._memo).chunks(self):
-                block = np.vstack([self.t[None, a:b], Y]).T.tolist()
-                fh.write("".join([row % tuple(r) + "\r\n" for r in block]))
+            sel = self.selection(names, chunk, self._memo)
+            for c0, c1, Y in sel.chunks(self, a, b):
+                block = np.vstack([self.t[None, c0:c1], Y]).T.tolist()
+                out.write("".join([row % tuple(r) + "\r\n" for r in block]))
+        finally:
+            if fh is None:
+                out.close()
+        return part
 
     def to_npz(self, path, names=None):
         """``t`` and the chosen quantities (default all) as an ``.npz`` file (numpy's
