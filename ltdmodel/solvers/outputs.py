@@ -65,11 +65,12 @@ class Selection:
     (default: as many as OUTPUT_CHUNK_BYTES holds in numpy, OUTPUT_CHUNK in the VM);
     ``known``: name -> its values over all the times, already computed (copied, not
     evaluated); ``threads``: VM chunks evaluated at once (default ``OUTPUT_THREADS``), each
-    in a thread with buffers of its own.  ``calls`` counts the evaluations (one per chunk
-    with an expression to evaluate); ``backend`` says which path evaluated ("numpy" or
-    "VM", None before any) and ``backend_reason`` why the VM."""
+    in a thread with buffers of its own; ``vm``: evaluate in the VM (for comparisons).
+    ``calls`` counts the evaluations (one per chunk with an expression to evaluate);
+    ``backend`` says which path evaluated ("numpy" or "VM", None before any) and
+    ``backend_reason`` why the VM."""
 
-    def __init__(self, model, names, chunk=None, known=None, threads=None):
+    def __init__(self, model, names, chunk=None, known=None, threads=None, vm=False):
         self.model = model
         self.threads = max(1, int(threads or OUTPUT_THREADS))
         known = known or {}
@@ -101,6 +102,8 @@ class Selection:
         self.backend, self.backend_reason = None, ""
         self._lock = threading.Lock()
         self._program = None  # built when first evaluated (:meth:`_prepare`)
+        if vm:
+            self._use_vm("asked for (vm=True)")
 
     def _prepare(self):
         """The numpy program of the expressions, once (the VM if it has none)."""

@@ -24,7 +24,7 @@ import numpy as np
 
 #: exact in IEEE arithmetic: numpy's and C's results are the same bits
 _BINARY = {ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply,
-           ca.OP_DIV: np.true_divide, ca.OP_FMIN: np.fmin, ca.OP_FMAX: np.fmax,
+           ca.OP_DIV: np.true_divide,
            ca.OP_LT: np.less, ca.OP_LE: np.less_equal, ca.OP_EQ: np.equal,
            ca.OP_NE: np.not_equal, ca.OP_AND: np.logical_and, ca.OP_OR: np.logical_or,
            ca.OP_COPYSIGN: np.copysign, ca.OP_FMOD: np.fmod}
@@ -132,6 +132,16 @@ def _sign(x, out):
     np.copyto(out, r)
 
 
+def _first_of_equals(ufunc):
+    """CasADi's fmin / fmax: numpy's, but the first operand where the two compare equal
+    (numpy's SIMD loops give the second: fmin(-0.0, 0.0) is -0.0 in C, 0.0 in numpy)."""
+    def minmax(x, y, out):
+        r = ufunc(x, y)
+        np.copyto(r, x, where=(x == y))
+        np.copyto(out, r)
+    return minmax
+
+
 def _twice(x, out):
     np.multiply(x, 2.0, out)
 
@@ -163,7 +173,8 @@ def _by_math(op, *rows):
 
 
 _SPECIAL = {ca.OP_IF_ELSE_ZERO: (_if_else_zero, 2), ca.OP_SIGN: (_sign, 1),
-            ca.OP_TWICE: (_twice, 1)}
+            ca.OP_TWICE: (_twice, 1), ca.OP_FMIN: (_first_of_equals(np.fmin), 2),
+            ca.OP_FMAX: (_first_of_equals(np.fmax), 2)}
 
 
 def without_repeats(f):

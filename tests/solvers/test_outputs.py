@@ -197,3 +197,62 @@ def test_a_study_without_a_build_time_reports_only_what_it_measured(capsys):
     assert r["total_time_s"] >= r["wall_time_s"] > 0 and r["peak_memory_MB"] > 20
     # two-mass gives no compile_time_s: no build / integration split is invented for it
     assert r["build_time_s"] is r["integration_time_s"] is r["postprocess_time_s"] is None
+
+
+# ---- the numpy path (ltdmodel/solvers/vectorised.py), one pass, two processes ----------
+
+
+def test_the_numpy_path_gives_the_vms_values_for_every_observable(run):
+    _, res = run
+    names = res.names
+    fast, slow = Selection(res.model, names), Selection(res.model, names, vm=True)
+    Y, R = fast.evaluate(res), slow.evaluate(res)
+    assert (fast.backend, slow.backend) == ("numpy", "VM") and fast.calls == 1
+    assert np.array_equal(Y, R, equal_nan=True)
+    assert np.array_equal(np.signbit(Y), np.signbit(R))  # the zeros' signs too
+
+
+def test_numpy_values_unlike_the_vms_are_not_used(run, monkeypatch):
+    from ltdmodel.solvers.vectorised import Program
+
+    _, res = run
+    names = ["veh1.v", "cpl1.f", "cpl2.f", "power_draft_gears"]
+    reference = Selection(res.model, names, vm=True).evaluate(res)
+    call = Program.__call__
+    monkeypatch.setattr(Program, "__call__", lambda self, inputs, n: call(self, inputs, n)
+                        * (1 + 1e-15))
+    sel = Selection(res.model, names)
+    np.testing.assert_array_equal(sel.evaluate(res), reference)
+    assert (sel.backend, sel.backend_reason) == (
+        "VM", "the numpy program's values differ from the VM's")
+
+
+def test_the_summary_evaluates_everything_it_reads_in_one_pass(run, monkeypatch):
+    from ltdmodel.components.train.energy import energy_MJ
+    from ltdmodel.components.train.outputs import brake_timing
+    from ltdmodel.components.train.run import summarise
+
+    train, res = run
+    fresh = ltd.simulate(res.model, res.t, reltol=1e-4, abstol=1e-5)
+    passes = []
+    evaluate = type(fresh).evaluate
+    monkeypatch.setattr(type(fresh), "evaluate",
+                        lambda self, names, chunk=None: passes.append(list(names))
+                        or evaluate(self, names, chunk))
+    summary = summarise(train, fresh)
+    assert len(passes) == 1 and {"brk2.reduction", "power_draft_gears"} <= set(passes[0])
+    # the parts given the rows give what they compute on their own
+    monkeypatch.undo()
+    alone = ltd.simulate(res.model, res.t, reltol=1e-4, abstol=1e-5)
+    timing = brake_timing(train, alone)
+    assert {k: summary[k] for k in timing} == timing
+    assert summary["energy_MJ"] == energy_MJ(alone)
+
+
+def test_a_csv_made_by_two_processes_is_the_same_file(run, tmp_path):
+    train, res = run
+    names = ["veh1.v"] + train.coupling_force_names() + ["power_traction"]
+    res.to_csv(tmp_path / "one.csv", names, workers=1)
+    res.to_csv(tmp_path / "two.csv", names, chunk=17, workers=2)
+    assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["one.csv", "two.csv"]
