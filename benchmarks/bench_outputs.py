@@ -13,7 +13,12 @@
   it, for the cost and memory of the outputs at the full length;
 * (c) the selection of (a)'s summary (every name it reads) in CasADi's virtual machine
   against the same Function compiled as C: per chunk of output times, and the compile
-  time.
+  time;
+* (e) with (a), in one process on (a)'s run: each lever of the post-processing against
+  its alternative in the same run, as ratios: the summary's one selection by numpy
+  (ltdmodel/solvers/vectorised.py) against the VM (the same values, bit for bit), the CSV
+  by two processes against one (the same bytes), the figures by two processes against
+  one, and each figure's drawing and savefig.
 
 Each run is its own process (``python -m ltdmodel.cli simulate``), so its peak memory is
 its own (``os.wait4``'s ``ru_maxrss``) and the times are those of its JSON summary
@@ -199,6 +204,81 @@ def run_tiled(t_end, window, tmp):
     return out
 
 
+def timed(fn, *args, **kw):
+    """(seconds, result) of ``fn(*args, **kw)``."""
+    t0 = time.perf_counter()
+    out = fn(*args, **kw)
+    return time.perf_counter() - t0, out
+
+
+def phases(tmp):
+    """(e) The post-processing of (a)'s run lever by lever, in this process (see the
+    module docstring): seconds of each path, the load, and the checks that the paths give
+    the same values and files."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from ltdmodel.components.train import run as runner
+    from ltdmodel.components.train.energy import energy_output_names
+    from ltdmodel.components.train.lateral import lateral_names
+    from ltdmodel.components.train.outputs import brake_timing_names
+
+    from ltdmodel.solvers.outputs import Selection, program
+
+    train = runner.consist_train(A)
+    res = train.simulate(1100.0, dt=0.05)
+    n = train.n_vehicles
+    names = list(dict.fromkeys(
+        ["s_head"] + [f"veh{k}.v" for k in range(1, n + 1)] + train.coupling_force_names()
+        + energy_output_names() + lateral_names(train) + brake_timing_names(train, res)))
+    out = {"integration_s": res.wall_time, "names": len(names), "load": os.getloadavg()}
+    fast = Selection(res.model, names)
+    out["summary_numpy_s"], Y = timed(fast.evaluate, res)
+    slow = Selection(res.model, names, vm=True)
+    out["summary_vm_s"], R = timed(slow.evaluate, res)
+    out["identical_values"] = bool(np.array_equal(Y, R, equal_nan=True))
+    prog = program(res.model, fast.expressions)
+    out.update({"backend": fast.backend, "chunk": fast.chunk, "chunks": fast.calls,
+                "instructions": res.model.selection_function(fast.expressions)
+                .n_instructions(), "instructions_merged": len(prog.steps)})
+    say(f"(e) (a)'s post-processing lever by lever, in one process ({load()})")
+    say(f"  integration {res.wall_time:.2f} s; the summary's {len(names)} names: numpy "
+        f"{out['summary_numpy_s']:.2f} s ({fast.calls} chunks of {fast.chunk} times, "
+        f"{out['instructions_merged']:,} instructions of {out['instructions']:,} after "
+        f"merging repeats) against the VM {out['summary_vm_s']:.2f} s "
+        f"({out['summary_vm_s'] / out['summary_numpy_s']:.1f}x), identical: "
+        f"{out['identical_values']}")
+    summary = runner.summarise(train, res)
+    lean = runner.lean_names(train)
+    files = {}
+    for workers in (1, 2):
+        path = Path(tmp) / f"phase{workers}.csv"
+        out[f"csv_{workers}_s"], _ = timed(res.to_csv, path, lean, workers=workers)
+        files[workers] = path.read_bytes()
+    out["csv_identical"] = files[1] == files[2]
+    say(f"  CSV ({len(lean)} columns): one process {out['csv_1_s']:.2f} s, two "
+        f"{out['csv_2_s']:.2f} s ({out['csv_1_s'] / out['csv_2_s']:.2f}x), the same bytes: "
+        f"{out['csv_identical']}")
+    for workers in (1, 2):
+        out[f"figures_{workers}_s"], _ = timed(runner.plots, train, res, dict(summary),
+                                               Path(tmp) / f"figs{workers}", workers=workers)
+    per = {}
+    for name, draw in runner._figures(train, res, summary):
+        t_draw, fig = timed(draw, plt)
+        t_save, _ = timed(fig.savefig, Path(tmp) / name, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        per[name] = {"draw_s": t_draw, "savefig_s": t_save}
+    out["figures"] = per
+    say(f"  figures: one process {out['figures_1_s']:.2f} s, two "
+        f"{out['figures_2_s']:.2f} s ({out['figures_1_s'] / out['figures_2_s']:.2f}x); "
+        "each in one process (draw + savefig): " + ", ".join(
+            f"{k} {v['draw_s']:.2f} + {v['savefig_s']:.2f} s" for k, v in per.items()))
+    say(f"  (load after: {load()})")
+    return out
+
+
 def target(label, ok, text):
     say(f"  target {label}: {text}: {'met' if ok else 'NOT met'}")
     return bool(ok)
@@ -250,6 +330,8 @@ def run_a(args, tmp):
            r["postprocess_time_s"] <= r["integration_time_s"] + 1.0,
            f"postprocess {r['postprocess_time_s']:.2f} s <= integration "
            f"{r['integration_time_s']:.2f} s + 1 s")
+    say()
+    RESULTS["e"] = phases(tmp)
     if args.before:
         RESULTS["a_before"] = report(f"(a) before (the code of {args.before}), "
                                      "--no-plots",

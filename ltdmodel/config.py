@@ -106,7 +106,8 @@ OUTPUT_CHUNK = 128
 #: VM chunks evaluated at once, each in a worker thread (CasADi releases the GIL)
 OUTPUT_THREADS = 2
 #: processes that make a run's CSV text and its figures at once (this one and forked
-#: children, ltdmodel.solvers.forked; 1: all here)
+#: children, ltdmodel.solvers.forked; 1: all here), while the load average leaves a core
+#: idle (``forked.default_workers``)
 OUTPUT_WORKERS = 2
 #: selection functions (the expressions of a list of names) kept per model, most recent
 OUTPUT_FUNCTIONS = 32

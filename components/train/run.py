@@ -35,9 +35,8 @@ from ltdmodel.components.train.spec import PARAMETERS, TOLERANCES
 from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - for ltd sweep
 
 import ltdmodel as ltd
-from ltdmodel.config import OUTPUT_WORKERS
 from ltdmodel.errors import ModelError
-from ltdmodel.solvers.forked import in_forks
+from ltdmodel.solvers.forked import default_workers, in_forks
 from ltdmodel.solvers.timing import run_times
 
 
@@ -217,8 +216,9 @@ def plots(train, res, summary, out, workers=None):
     """The standard figures (FIGURES, those that apply to the train), written to the folder
     ``out``; returns their paths.  A figure that fails is not drawn and does not stop the
     others: a warning naming it is appended to ``summary["warnings"]``.  The figures are
-    drawn by ``workers`` processes at once (default OUTPUT_WORKERS: this one and forked
-    children, ltdmodel.solvers.forked), each figure whole in one of them."""
+    drawn by ``workers`` processes at once (default ``default_workers()``: this one and a
+    forked child while a core is idle, ltdmodel.solvers.forked), each figure whole in one
+    of them."""
     for thread in _PRELOAD:  # matplotlib imported during the run
         thread.join()
     import matplotlib
@@ -231,7 +231,7 @@ def plots(train, res, summary, out, workers=None):
     figures = _figures(train, res, summary)
     done = in_forks([functools.partial(_figure_file, plt, draw, out / name)
                      for name, draw in figures],
-                    OUTPUT_WORKERS if workers is None else workers)
+                    default_workers() if workers is None else workers)
     figs = []
     for (name, _), path in zip(figures, done):
         if isinstance(path, Exception):

@@ -8,19 +8,34 @@ is sent to them) and send back each task's result, pickled, through a pipe.  Res
 come back in the order of the tasks; a task that raises gives its exception object in its
 place (the caller decides: a failed figure is a warning).
 
-Forking is used only where it is safe and pays: with ``os.fork`` (POSIX), no other Python
-thread running (a child would inherit a lock it holds), more than one task and one
-worker; else the tasks run here, one after the other, with the same results.
+Forking is used only where it is safe: with ``os.fork`` (POSIX), no other Python thread
+running (a child would inherit a lock it holds), more than one task and one worker; else
+the tasks run here, one after the other, with the same results.  And a second process
+pays only on a core nobody else uses: :func:`default_workers` (what the CSV and the
+figures use unless told) is OUTPUT_WORKERS only while the load average leaves a core
+idle, else 1 (measured on a loaded 2-core machine, two processes took 1.1x the time of
+one: benchmarks/results/bench_outputs_a.txt).
 """
 
 import os
 import pickle
 import threading
 
+from ltdmodel.config import OUTPUT_WORKERS
+
 
 def can_fork():
     """Whether :func:`in_forks` may fork: POSIX, and this the only Python thread."""
     return hasattr(os, "fork") and threading.active_count() == 1
+
+
+def default_workers():
+    """OUTPUT_WORKERS if the 1-minute load average leaves at least one core idle, else 1."""
+    try:
+        idle = (os.cpu_count() or 1) - os.getloadavg()[0]
+    except OSError:  # no load average here
+        idle = 0.0
+    return OUTPUT_WORKERS if idle >= 1.0 else 1
 
 
 def _run(task):

@@ -8,9 +8,9 @@ import zipfile
 
 import numpy as np
 
-from ltdmodel.config import NPZ_NAMES_PER_PASS, OUTPUT_WORKERS
+from ltdmodel.config import NPZ_NAMES_PER_PASS
 from ltdmodel.errors import ModelError
-from ltdmodel.solvers.forked import can_fork, in_forks
+from ltdmodel.solvers.forked import can_fork, default_workers, in_forks
 from ltdmodel.solvers.outputs import Selection
 
 
@@ -50,8 +50,8 @@ class Result:
 
     def selection(self, names, chunk=None, known=None):
         """The :class:`~ltdmodel.solvers.outputs.Selection` of ``names`` (``chunk``: output
-        times per evaluation, default ``OUTPUT_CHUNK`` of ltdmodel.config; ``known``: name
-        -> values already computed)."""
+        times per evaluation, default by the memory bound of ltdmodel.config's
+        OUTPUT_CHUNK_BYTES; ``known``: name -> values already computed)."""
         return Selection(self.model, names, chunk, known)
 
     def evaluate(self, names, chunk=None):
@@ -120,14 +120,14 @@ class Result:
         The values are computed and written one chunk of output times at a time
         (:meth:`selection`), each number as Python's ``repr`` (the shortest text that
         reads back to the same double, as the csv module writes it), so memory stays at
-        one chunk however long the run.  The text of ``workers`` (default OUTPUT_WORKERS)
-        consecutive parts of the run is made at once, the first here, the others in forked
-        processes each into a file of its own beside ``path`` (``ltdmodel.solvers.forked``),
-        appended in order: the same file."""
+        one chunk however long the run.  The text of ``workers`` consecutive parts of the
+        run (default ``ltdmodel.solvers.forked.default_workers()``: 2 while a core is
+        idle) is made at once, the first here, the others in forked processes each into a
+        file of its own beside ``path``, appended in order: the same file."""
         names = self._columns(names)
         info = self.model.info
         n = self.t.size
-        parts = max(1, min(OUTPUT_WORKERS if workers is None else int(workers), n))
+        parts = max(1, min(default_workers() if workers is None else int(workers), n))
         if not can_fork():
             parts = 1
         bounds = [n * k // parts for k in range(parts + 1)]
