@@ -267,14 +267,23 @@ def phases(tmp):
     per = {}
     for name, draw in runner._figures(train, res, summary):
         t_draw, fig = timed(draw, plt)
-        t_save, _ = timed(fig.savefig, Path(tmp) / name, dpi=110, bbox_inches="tight")
+        t_tight, _ = timed(fig.savefig, Path(tmp) / name, dpi=runner.FIGURE_DPI,
+                           bbox_inches="tight")
         plt.close(fig)
-        per[name] = {"draw_s": t_draw, "savefig_s": t_save}
+        fig = draw(plt)
+        t_once, ok = timed(runner.save_tight, fig, Path(tmp) / f"once_{name}")
+        plt.close(fig)
+        per[name] = {"draw_s": t_draw, "savefig_tight_s": t_tight, "save_tight_s": t_once,
+                     "one_draw": ok}
     out["figures"] = per
+    tight = sum(v["savefig_tight_s"] for v in per.values())
+    once = sum(v["save_tight_s"] for v in per.values())
     say(f"  figures: one process {out['figures_1_s']:.2f} s, two "
         f"{out['figures_2_s']:.2f} s ({out['figures_1_s'] / out['figures_2_s']:.2f}x); "
-        "each in one process (draw + savefig): " + ", ".join(
-            f"{k} {v['draw_s']:.2f} + {v['savefig_s']:.2f} s" for k, v in per.items()))
+        "each (making its artists + savefig tight, two draws / save_tight, one draw): "
+        + ", ".join(f"{k} {v['draw_s']:.2f} + {v['savefig_tight_s']:.2f} / "
+                    f"{v['save_tight_s']:.2f} s" for k, v in per.items())
+        + f"; the five saved {tight:.2f} s against {once:.2f} s ({tight / once:.2f}x)")
     say(f"  (load after: {load()})")
     return out
 

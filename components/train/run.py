@@ -247,11 +247,52 @@ def _figure_file(plt, draw, path):
     before = set(plt.get_fignums())
     try:
         fig = draw(plt)
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        if not save_tight(fig, path):
+            fig.savefig(path, dpi=FIGURE_DPI, bbox_inches="tight")
     finally:
         for num in set(plt.get_fignums()) - before:
             plt.close(num)
     return str(path)
+
+
+#: dots per inch of the figures; inches of white kept around a figure's drawing
+FIGURE_DPI, FIGURE_PAD = 110, 0.1
+
+
+def save_tight(fig, path, margin=0.5):
+    """Write ``fig`` as a PNG cropped to its drawing plus FIGURE_PAD, from one draw (Agg)
+    on a canvas ``margin`` inches larger than the figure each side: ``savefig(bbox_inches=
+    "tight")`` draws a figure twice, once to find its extent (30-40 % of the figures' time,
+    benchmarks/results/bench_outputs_a.txt).  The crop is the extent of the pixels unlike
+    the background, so the image is within a few pixels of the tight one's size.  False
+    (nothing written) when the drawing reaches the canvas's edge or the buffer is not the
+    size expected: the caller saves it the usual way."""
+    import io
+
+    from matplotlib.colors import to_rgba
+    from matplotlib.image import imsave
+    from matplotlib.transforms import Bbox
+
+    w, h = fig.get_size_inches()
+    box = Bbox.from_extents(-margin, -margin, w + margin, h + margin)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="raw", dpi=FIGURE_DPI, bbox_inches=box)
+    raw = np.frombuffer(buf.getvalue(), np.uint8)
+    width = int(round(box.width * FIGURE_DPI))
+    height = raw.size // (4 * width)
+    if height * width * 4 != raw.size:
+        return False
+    img = raw.reshape(height, width, 4)
+    face = np.round(np.array(to_rgba(fig.get_facecolor())) * 255).astype(np.uint8)
+    ink = np.any(img != face, axis=2)
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if (rows.size == 0 or rows[0] == 0 or cols[0] == 0 or rows[-1] == height - 1
+            or cols[-1] == width - 1):
+        return False
+    pad = int(round(FIGURE_PAD * FIGURE_DPI))
+    imsave(path, img[max(rows[0] - pad, 0):rows[-1] + pad + 1,
+                     max(cols[0] - pad, 0):cols[-1] + pad + 1], dpi=FIGURE_DPI)
+    return True
 
 
 def figure_warning(name, err):

@@ -455,3 +455,36 @@ def test_matplotlib_is_imported_during_the_run_and_plots_waits_for_it(braked, tm
     figs = plots(train, res, summary, tmp_path)
     assert not run_mod._PRELOAD[0].is_alive()
     assert {f.rsplit("/", 1)[-1] for f in figs} == FIGURES
+
+
+def test_a_figure_saved_from_one_draw_is_the_tight_one_within_a_few_pixels(tmp_path):
+    """save_tight crops one draw on an enlarged canvas to the drawing plus FIGURE_PAD:
+    the size of savefig(bbox_inches="tight")'s image within 3 pixels, the same drawing; a
+    label outside the figure but within the margin is kept, one across the enlarged
+    canvas's edge leaves the figure to savefig (False)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.plot([0, 1, 2], [3, -1, 2], label="a line")
+    ax.set_xlabel("time (s)")
+    ax.set_title("a title")
+    ax.legend()
+    fig.savefig(tmp_path / "tight.png", dpi=run_mod.FIGURE_DPI, bbox_inches="tight")
+    assert run_mod.save_tight(fig, tmp_path / "once.png")
+    tight, once = (np.asarray(Image.open(tmp_path / f).convert("L"), float)
+                   for f in ("tight.png", "once.png"))
+    assert all(abs(a - b) <= 3 for a, b in zip(tight.shape, once.shape))
+    h, w = min(tight.shape[0], once.shape[0]), min(tight.shape[1], once.shape[1])
+    assert 0.2 < (once < 128).mean() / (tight < 128).mean() < 5  # ink, not a blank
+    assert once[:h, :w].std() > 10
+    label = fig.text(-0.04, 0.5, "x", ha="right")  # left of the figure, within the margin
+    assert run_mod.save_tight(fig, tmp_path / "wider.png")
+    assert Image.open(tmp_path / "wider.png").width > once.shape[1] + 20
+    label.set_x(-0.08)  # now across the enlarged canvas's edge (0.5 in): left to savefig
+    assert not run_mod.save_tight(fig, tmp_path / "outside.png")
+    assert not (tmp_path / "outside.png").exists()
+    plt.close(fig)
