@@ -105,6 +105,9 @@ OUTPUT_VERIFY_TIMES = 8
 OUTPUT_CHUNK = 128
 #: VM chunks evaluated at once, each in a worker thread (CasADi releases the GIL)
 OUTPUT_THREADS = 2
+#: rows of a CSV made into text at once (``Result.to_csv``): as Python floats and strings a
+#: value takes ~100 bytes, so 1,024 rows of 88 columns ~9 MB
+CSV_ROWS = 1024
 #: processes that make a run's CSV text and its figures at once (this one and forked
 #: children, ltdmodel.solvers.forked; 1: all here), while the load average leaves a core
 #: idle (``forked.default_workers``)

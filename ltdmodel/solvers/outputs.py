@@ -117,10 +117,15 @@ class Selection:
         """Output times per evaluation (see the class)."""
         if self._chunk is not None:
             return self._chunk
-        if self._program is None or self.backend == "VM":
+        if self.backend == "VM":
             return OUTPUT_CHUNK
-        rows = self._program.sz_w + len(self.expressions) + len(self.names)
-        return max(1, OUTPUT_CHUNK_BYTES // (8 * rows))
+        rows = len(self.names)  # rows copied from the trajectory or known values only
+        if self.expressions:
+            self._prepare()
+            if self.backend == "VM":
+                return OUTPUT_CHUNK
+            rows += self._program.sz_w + len(self.expressions)
+        return max(1, OUTPUT_CHUNK_BYTES // (8 * max(rows, 1)))
 
     def _use_vm(self, reason):
         self.backend, self.backend_reason = "VM", reason

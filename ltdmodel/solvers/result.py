@@ -8,7 +8,7 @@ import zipfile
 
 import numpy as np
 
-from ltdmodel.config import NPZ_NAMES_PER_PASS
+from ltdmodel.config import CSV_ROWS, NPZ_NAMES_PER_PASS
 from ltdmodel.errors import ModelError
 from ltdmodel.solvers.forked import can_fork, default_workers, in_forks
 from ltdmodel.solvers.outputs import Selection
@@ -160,8 +160,12 @@ class Result:
             row = ",".join(["%r"] * (len(names) + 1))
             sel = self.selection(names, chunk, self._memo)
             for c0, c1, Y in sel.chunks(self, a, b):
-                block = np.vstack([self.t[None, c0:c1], Y]).T.tolist()
-                out.write("".join([row % tuple(r) + "\r\n" for r in block]))
+                # the text of CSV_ROWS rows at a time: as Python floats and text a row
+                # takes ~100 bytes a value, 10x its values in the chunk
+                for r0 in range(0, c1 - c0, CSV_ROWS):
+                    r1 = min(r0 + CSV_ROWS, c1 - c0)
+                    block = np.vstack([self.t[None, c0 + r0:c0 + r1], Y[:, r0:r1]]).T.tolist()
+                    out.write("".join([row % tuple(r) + "\r\n" for r in block]))
         finally:
             if fh is None:
                 out.close()
