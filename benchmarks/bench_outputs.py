@@ -29,6 +29,9 @@ each run; compare within one run.
 
     PYTHONPATH=. python benchmarks/bench_outputs.py [--before /work/main] [--b-t-end 1800] \\
         [--out benchmarks/results/bench_outputs.txt]
+
+``--only a --out benchmarks/results/bench_outputs_a.txt`` is the run of docs/architecture.md's
+"Measured again"; ``--write-docs`` writes that block from its JSON (:func:`render_a`).
 """
 
 import argparse
@@ -288,6 +291,62 @@ def phases(tmp):
     return out
 
 
+DOC = ROOT / "docs" / "architecture.md"
+BEGIN_A, END_A = "<!-- bench_outputs_a:begin -->", "<!-- bench_outputs_a:end -->"
+RESULTS_A = ROOT / "benchmarks" / "results" / "bench_outputs_a.json"
+
+
+def render_a(r):
+    """The markdown block of docs/architecture.md ("Measured again") from the results of
+    ``--only a`` (bench_outputs_a.json)."""
+    a, b, e = r["a"], r["a_no_plots"], r["e"]
+    loads = [x["load"][0] for x in (a, b, e)]
+    rows = []
+    for label, x in (("`ltd simulate ... --csv`, figures", a), ("the same, `--no-plots`", b)):
+        ok = x["postprocess_time_s"] <= x["integration_time_s"] + 1.0
+        rows.append(f"| {label} | {x['integration_time_s']:.2f} | "
+                    f"{x['postprocess_time_s']:.2f} | "
+                    f"{x['postprocess_time_s'] / x['integration_time_s']:.1f} | "
+                    f"{'met' if ok else 'not met'} | {x['peak_memory_MB']:.0f} |")
+    tight = sum(v["savefig_tight_s"] for v in e["figures"].values())
+    once = sum(v["save_tight_s"] for v in e["figures"].values())
+    return "\n".join([
+        "### Measured again (the regression; benchmarks/results/bench_outputs_a.{txt,json})",
+        "",
+        "One run of `bench_outputs.py --only a --out benchmarks/results/bench_outputs_a.txt` "
+        f"(generated: `--write-docs`), the shared 2-core machine at a load average of "
+        f"{min(loads):.1f}-{max(loads):.1f}, case (a) in processes of their own, then (e) "
+        "each lever against its alternative in one process on (a)'s run:",
+        "",
+        "| run (a), 22,001 output times | integration (s) | post-processing (s) | ratio | "
+        "target (<= integration + 1 s) | peak memory (MB) |",
+        "|---|---|---|---|---|---|",
+        *rows,
+        "",
+        f"* **the summary's one pass** ({e['names']} names, {e['chunks']} chunks of "
+        f"{e['chunk']:,} times, {e['instructions_merged']:,} instructions of "
+        f"{e['instructions']:,} after merging repeats): numpy {e['summary_numpy_s']:.2f} s "
+        f"against the VM's {e['summary_vm_s']:.2f} s "
+        f"({e['summary_vm_s'] / e['summary_numpy_s']:.1f}x), the same values: "
+        f"{'yes' if e['identical_values'] else 'NO'}; the integration in that process "
+        f"{e['integration_s']:.2f} s;",
+        f"* **the CSV**: one process {e['csv_1_s']:.2f} s, two {e['csv_2_s']:.2f} s, the same "
+        f"bytes: {'yes' if e['csv_identical'] else 'NO'};",
+        f"* **the figures**: one process {e['figures_1_s']:.2f} s, two "
+        f"{e['figures_2_s']:.2f} s; the five saved from one draw (`save_tight`) "
+        f"{once:.2f} s against `savefig(bbox_inches=\"tight\")`'s {tight:.2f} s "
+        f"({tight / once:.2f}x).",
+    ])
+
+
+def write_docs(results):
+    """Replace the block between BEGIN_A and END_A in docs/architecture.md."""
+    text = DOC.read_text()
+    head, rest = text.split(BEGIN_A)
+    _, tail = rest.split(END_A)
+    DOC.write_text(head + BEGIN_A + "\n" + render_a(results) + "\n" + END_A + tail)
+
+
 def target(label, ok, text):
     say(f"  target {label}: {text}: {'met' if ok else 'NOT met'}")
     return bool(ok)
@@ -302,7 +361,12 @@ def main():
                     help="the runs to make (default all; (d) goes with (b))")
     ap.add_argument("--tiled", nargs=3, metavar=("T_END", "WINDOW", "DIR"),
                     help="(internal) run (d) in this process")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="write docs/architecture.md's 'Measured again' from "
+                         "bench_outputs_a.json, run nothing")
     args = ap.parse_args()
+    if args.write_docs:
+        return write_docs(json.loads(RESULTS_A.read_text()))
     if args.tiled:
         return tiled(float(args.tiled[0]), float(args.tiled[1]), args.tiled[2])
     say(f"bench_outputs: {os.cpu_count()} CPUs, {load()}, python {sys.version.split()[0]}")

@@ -201,3 +201,14 @@ def test_the_own_sensitivity_tables_are_the_committed_benchmark():
     block = doc[doc.index(bench.DOC_BEGIN) + len(bench.DOC_BEGIN):doc.index(bench.DOC_END)]
     assert "dp_2p40p1" in data and set(data) <= {"dp_2p40p1", "dp_2p100p1p100"}
     assert block.strip() == bench.docs_table(data).strip()
+
+
+def test_the_outputs_regression_block_is_that_of_bench_outputs_a_json():
+    """docs/architecture.md's "Measured again" is generated from the committed run
+    (benchmarks/bench_outputs.py --write-docs), not typed by hand."""
+    import benchmarks.bench_outputs as bench
+
+    results = json.loads(bench.RESULTS_A.read_text())
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN_A) + len(bench.BEGIN_A):doc.index(bench.END_A)]
+    assert block.strip() == bench.render_a(results).strip()
