@@ -290,7 +290,7 @@ def save_tight(fig, path, margin=0.5):
             or cols[-1] == width - 1):
         return False
     pad = int(round(FIGURE_PAD * FIGURE_DPI))
-    # zlib's fastest level: a fifth of a figure's time at level 6, ~10 % larger files
+    # zlib's fastest level: level 6 took about a tenth of a figure's time; ~10 % larger files
     imsave(path, img[max(rows[0] - pad, 0):rows[-1] + pad + 1,
                      max(cols[0] - pad, 0):cols[-1] + pad + 1], dpi=FIGURE_DPI,
            pil_kwargs={"compress_level": 1})

@@ -216,8 +216,10 @@ class Selection:
         k = min(OUTPUT_VERIFY_TIMES, E.shape[1])
         F = self.model.selection_function(self.expressions).map(k)
         R = np.asarray(F(res.x[:, a:a + k], res.z[:, a:a + k], res.p, res.t[None, a:a + k]))
-        return bool(np.array_equal(R, E[:, :k], equal_nan=True)
-                    and np.array_equal(np.signbit(R), np.signbit(E[:, :k])))
+        E = E[:, :k]
+        nan = np.isnan(R)
+        return bool(np.array_equal(R, E, equal_nan=True)  # a NaN's sign is no value's
+                    and np.array_equal(np.signbit(R) & ~nan, np.signbit(E) & ~nan))
 
     def _evaluated(self, res, spans):
         """The expressions' values of each span ``(a, b)`` in turn (None without
