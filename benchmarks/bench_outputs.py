@@ -239,7 +239,7 @@ def phases(tmp):
     out = {"integration_s": res.wall_time, "names": len(names), "load": os.getloadavg()}
     fast = Selection(res.model, names)
     out["summary_numpy_s"], Y = timed(fast.evaluate, res)
-    slow = Selection(res.model, names, vm=True)
+    slow = Selection(res.model, names, backend="VM")
     out["summary_vm_s"], R = timed(slow.evaluate, res)
     out["identical_values"] = bool(np.array_equal(Y, R, equal_nan=True))
     prog = program(res.model, fast.expressions)

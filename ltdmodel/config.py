@@ -96,6 +96,11 @@ CHUNK = 20_000
 #: expressions and the names asked for, 8 bytes a value: the chunk's memory, whatever the
 #: length of the run (30 vehicles' summary: about 6,500 times a chunk)
 OUTPUT_CHUNK_BYTES = 24 * 2**20
+#: the fewest output times of an evaluation that numpy takes (fewer: the VM): building
+#: the numpy program costs about 30 us an instruction, the VM ~8 ns an instruction and
+#: time more than numpy (212 vehicles, 102,460 instructions: 3.6 s to build, a 30 s run's
+#: 601 times 0.6 s in the VM)
+OUTPUT_NUMPY_MIN_TIMES = 4000
 #: output times of each evaluation checked against CasADi's virtual machine (bit for bit)
 #: before the numpy program's values are used
 OUTPUT_VERIFY_TIMES = 8

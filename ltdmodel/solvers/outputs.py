@@ -36,6 +36,7 @@ from ltdmodel.config import (
     OUTPUT_CHUNK,
     OUTPUT_CHUNK_BYTES,
     OUTPUT_FUNCTIONS,
+    OUTPUT_NUMPY_MIN_TIMES,
     OUTPUT_THREADS,
     OUTPUT_VERIFY_TIMES,
 )
@@ -65,12 +66,14 @@ class Selection:
     (default: as many as OUTPUT_CHUNK_BYTES holds in numpy, OUTPUT_CHUNK in the VM);
     ``known``: name -> its values over all the times, already computed (copied, not
     evaluated); ``threads``: VM chunks evaluated at once (default ``OUTPUT_THREADS``), each
-    in a thread with buffers of its own; ``vm``: evaluate in the VM (for comparisons).
+    in a thread with buffers of its own; ``backend``: "numpy" or "VM" to use that path
+    (comparisons, tests), None to choose (:meth:`_prepare`: numpy for an evaluation of at
+    least OUTPUT_NUMPY_MIN_TIMES times, whose program pays for its building).
     ``calls`` counts the evaluations (one per chunk with an expression to evaluate);
     ``backend`` says which path evaluated ("numpy" or "VM", None before any) and
     ``backend_reason`` why the VM."""
 
-    def __init__(self, model, names, chunk=None, known=None, threads=None, vm=False):
+    def __init__(self, model, names, chunk=None, known=None, threads=None, backend=None):
         self.model = model
         self.threads = max(1, int(threads or OUTPUT_THREADS))
         known = known or {}
@@ -102,15 +105,27 @@ class Selection:
         self.backend, self.backend_reason = None, ""
         self._lock = threading.Lock()
         self._program = None  # built when first evaluated (:meth:`_prepare`)
-        if vm:
-            self._use_vm("asked for (vm=True)")
+        if backend not in (None, "numpy", "VM"):
+            raise ValueError(f"backend must be 'numpy', 'VM' or None, got {backend!r}")
+        self._asked = backend
+        if backend == "VM":
+            self._use_vm("asked for (backend='VM')")
 
-    def _prepare(self):
-        """The numpy program of the expressions, once (the VM if it has none)."""
-        if self.expressions and self._program is None and self.backend is None:
-            self._program = program(self.model, self.expressions)
-            if not self._program.supported:
-                self._use_vm(self._program.reason)
+    def _prepare(self, times=None):
+        """The numpy program of the expressions, once, for an evaluation of ``times``
+        output times (None: any); the VM if the program has no numpy form, or for fewer
+        than OUTPUT_NUMPY_MIN_TIMES times unless numpy was asked for (building the program
+        costs about 30 us an instruction, the VM saves it after ~4,000 times)."""
+        if not self.expressions or self._program is not None or self.backend is not None:
+            return
+        if self._asked is None and times is not None and times < OUTPUT_NUMPY_MIN_TIMES:
+            self._use_vm(f"{times} output times, fewer than OUTPUT_NUMPY_MIN_TIMES "
+                         f"({OUTPUT_NUMPY_MIN_TIMES}): the VM costs less than building "
+                         "the numpy program")
+            return
+        self._program = program(self.model, self.expressions)
+        if not self._program.supported:
+            self._use_vm(self._program.reason)
 
     @property
     def chunk(self):
@@ -248,7 +263,7 @@ class Selection:
         ``start`` to ``stop``, default all): ``Y`` holds the names' values there (one row
         per name; valid until the next chunk)."""
         n = res.t.size if stop is None else stop
-        self._prepare()
+        self._prepare(n - start)
         take = {kind: (np.array([r for r, (k, _) in enumerate(self.rows) if k == kind],
                                 dtype=int),
                        [i for k, i in self.rows if k == kind]) for kind in "xzpe"}

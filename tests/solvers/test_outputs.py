@@ -205,7 +205,8 @@ def test_a_study_without_a_build_time_reports_only_what_it_measured(capsys):
 def test_the_numpy_path_gives_the_vms_values_for_every_observable(run):
     _, res = run
     names = res.names
-    fast, slow = Selection(res.model, names), Selection(res.model, names, vm=True)
+    fast = Selection(res.model, names, backend="numpy")
+    slow = Selection(res.model, names, backend="VM")
     Y, R = fast.evaluate(res), slow.evaluate(res)
     assert (fast.backend, slow.backend) == ("numpy", "VM") and fast.calls == 1
     assert np.array_equal(Y, R, equal_nan=True)
@@ -217,11 +218,11 @@ def test_numpy_values_unlike_the_vms_are_not_used(run, monkeypatch):
 
     _, res = run
     names = ["veh1.v", "cpl1.f", "cpl2.f", "power_draft_gears"]
-    reference = Selection(res.model, names, vm=True).evaluate(res)
+    reference = Selection(res.model, names, backend="VM").evaluate(res)
     call = Program.__call__
     monkeypatch.setattr(Program, "__call__", lambda self, inputs, n: call(self, inputs, n)
                         * (1 + 1e-15))
-    sel = Selection(res.model, names)
+    sel = Selection(res.model, names, backend="numpy")
     np.testing.assert_array_equal(sel.evaluate(res), reference)
     assert (sel.backend, sel.backend_reason) == (
         "VM", "the numpy program's values differ from the VM's")
@@ -256,3 +257,25 @@ def test_a_csv_made_by_two_processes_is_the_same_file(run, tmp_path):
     res.to_csv(tmp_path / "two.csv", names, chunk=17, workers=2)
     assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["one.csv", "two.csv"]
+
+
+def test_a_short_evaluation_takes_the_vm_a_long_one_numpy(run):
+    """Building the numpy program pays only over OUTPUT_NUMPY_MIN_TIMES output times."""
+    from ltdmodel.config import OUTPUT_NUMPY_MIN_TIMES
+    from ltdmodel.solvers.result import Result
+
+    _, res = run
+    short = Selection(res.model, ["cpl1.f"])
+    short.evaluate(res)
+    assert short.backend == "VM" and short.backend_reason == (
+        f"{res.t.size} output times, fewer than OUTPUT_NUMPY_MIN_TIMES "
+        f"({OUTPUT_NUMPY_MIN_TIMES}): the VM costs less than building the numpy program")
+    n = OUTPUT_NUMPY_MIN_TIMES
+    long = Result(res.model, np.linspace(0.0, 2.0, n), np.repeat(res.x[:, :1], n, axis=1),
+                  np.repeat(res.z[:, :1], n, axis=1), res.p, stats={}, wall_time=0.0,
+                  build_time=0.0, options={})
+    sel = Selection(res.model, ["cpl1.f"])
+    y = sel.evaluate(long)
+    assert sel.backend == "numpy"
+    np.testing.assert_array_equal(y, Selection(res.model, ["cpl1.f"], backend="VM")
+                                  .evaluate(long))
