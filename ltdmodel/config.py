@@ -98,8 +98,8 @@ CHUNK = 20_000
 OUTPUT_CHUNK_BYTES = 24 * 2**20
 #: the fewest output times of an evaluation that numpy takes (fewer: the VM): building
 #: the numpy program costs about 30 us an instruction, the VM ~8 ns an instruction and
-#: time more than numpy (212 vehicles, 102,460 instructions: 3.6 s to build, a 30 s run's
-#: 601 times 0.6 s in the VM)
+#: time more than numpy (212 vehicles, 102,460 instructions: 3.6 s to build, the VM's
+#: whole evaluation of a 30 s run's 601 times 1.6 s, measured at a load of ~6)
 OUTPUT_NUMPY_MIN_TIMES = 4000
 #: output times of each evaluation checked against CasADi's virtual machine (bit for bit)
 #: before the numpy program's values are used
