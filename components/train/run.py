@@ -262,8 +262,8 @@ FIGURE_DPI, FIGURE_PAD = 110, 0.1
 def save_tight(fig, path, margin=0.5):
     """Write ``fig`` as a PNG cropped to its drawing plus FIGURE_PAD, from one draw (Agg)
     on a canvas ``margin`` inches larger than the figure each side: ``savefig(bbox_inches=
-    "tight")`` draws a figure twice, once to find its extent (30-40 % of the figures' time,
-    benchmarks/results/bench_outputs_a.txt).  The crop is the extent of the pixels unlike
+    "tight")`` draws a figure twice, once to find its extent (both are timed in
+    benchmarks/results/bench_outputs_a.txt, (e)).  The crop is the extent of the pixels unlike
     the background, so the image is within a few pixels of the tight one's size.  False
     (nothing written) when the drawing reaches the canvas's edge or the buffer is not the
     size expected: the caller saves it the usual way."""
