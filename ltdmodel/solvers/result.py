@@ -140,10 +140,13 @@ class Result:
                      for k, (a, b) in enumerate(zip(bounds, bounds[1:]))]
             done = in_forks(tasks, parts)
             try:
-                for part in done:
-                    if isinstance(part, Exception):
+                for k, part in enumerate(done):
+                    if isinstance(part, OSError) or (k == 0 and isinstance(part, Exception)):
                         raise part
-                for part in done[1:]:
+                for k, part in enumerate(done[1:], start=1):
+                    if isinstance(part, Exception):  # a worker that failed: its rows here
+                        self._csv_part(path, names, chunk, k, bounds[k], bounds[k + 1], fh)
+                        continue
                     with open(part, newline="") as src:
                         shutil.copyfileobj(src, fh)
             finally:

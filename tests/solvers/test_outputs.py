@@ -279,3 +279,23 @@ def test_a_short_evaluation_takes_the_vm_a_long_one_numpy(run):
     assert sel.backend == "numpy"
     np.testing.assert_array_equal(y, Selection(res.model, ["cpl1.f"], backend="VM")
                                   .evaluate(long))
+
+
+def test_a_csv_part_whose_worker_failed_is_written_here(run, tmp_path, monkeypatch):
+    """A forked part that fails for another reason than the file (its process died, say)
+    is made again in this process: the same file, no error."""
+    from ltdmodel.solvers import result as result_mod
+
+    train, res = run
+    names = ["veh1.v"] + train.coupling_force_names()
+    res.to_csv(tmp_path / "one.csv", names, workers=1)
+    real = result_mod.in_forks
+
+    def a_worker_dies(tasks, workers):
+        done = real(tasks[:1], 1)
+        return done + [RuntimeError("worker process 12345 failed")] * (len(tasks) - 1)
+
+    monkeypatch.setattr(result_mod, "can_fork", lambda: True)
+    monkeypatch.setattr(result_mod, "in_forks", a_worker_dies)
+    res.to_csv(tmp_path / "two.csv", names, workers=2)
+    assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
