@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ltdmodel.solvers import vectorised
-from ltdmodel.solvers.forked import can_fork, in_forks
+from ltdmodel.solvers.forked import in_forks
 from ltdmodel.solvers.vectorised import Program
 
 
@@ -98,12 +98,29 @@ def test_in_forks_gives_the_results_in_order_and_an_error_in_its_place():
         return k * k, os.getpid()
 
     tasks = [lambda k=k: task(k) for k in range(5)]
-    serial = in_forks(tasks, 1)
-    forked = in_forks(tasks, 2)
-    for got in (serial, forked):
+    for got in (in_forks(tasks, 1), in_forks(tasks, 2)):  # (forked only if it can be)
         assert [r[0] for i, r in enumerate(got) if i != 3] == [0, 1, 4, 16]
         assert isinstance(got[3], ValueError) and str(got[3]) == "task 3 failed"
-    if not can_fork():
-        pytest.skip("no fork here (or another Python thread): everything ran here")
-    pids = {r[1] for i, r in enumerate(forked) if i != 3}
-    assert os.getpid() in pids and len(pids) == 2  # the odd tasks ran in a child
+
+
+FORKED = """
+import os
+from ltdmodel.solvers.forked import can_fork, in_forks
+assert can_fork()
+got = in_forks([lambda k=k: (k, os.getpid()) for k in range(4)], 2)
+print([k for k, _ in got], len({pid for _, pid in got}), got[0][1] == os.getpid())
+"""
+
+
+def test_in_forks_runs_every_other_task_in_a_child_process():
+    """In a process of its own (this one may hold other threads: then nothing forks)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no os.fork on this platform")
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "-c", FORKED], cwd=root, capture_output=True,
+                         text=True, env={**os.environ, "PYTHONPATH": str(root)}, check=True)
+    assert out.stdout.split("\n")[0] == "[0, 1, 2, 3] 2 True"
