@@ -13,7 +13,12 @@
   it, for the cost and memory of the outputs at the full length;
 * (c) the selection of (a)'s summary (every name it reads) in CasADi's virtual machine
   against the same Function compiled as C: per chunk of output times, and the compile
-  time.
+  time;
+* (e) with (a), in one process on (a)'s run: each lever of the post-processing against
+  its alternative in the same run, as ratios: the summary's one selection by numpy
+  (ltdmodel/solvers/vectorised.py) against the VM (the same values, bit for bit), the CSV
+  by two processes against one (the same bytes), the figures by two processes against
+  one, and each figure's drawing and savefig.
 
 Each run is its own process (``python -m ltdmodel.cli simulate``), so its peak memory is
 its own (``os.wait4``'s ``ru_maxrss``) and the times are those of its JSON summary
@@ -24,6 +29,9 @@ each run; compare within one run.
 
     PYTHONPATH=. python benchmarks/bench_outputs.py [--before /work/main] [--b-t-end 1800] \\
         [--out benchmarks/results/bench_outputs.txt]
+
+``--only a --out benchmarks/results/bench_outputs_a.txt`` is the run of docs/architecture.md's
+"Measured again"; ``--write-docs`` writes that block from its JSON (:func:`render_a`).
 """
 
 import argparse
@@ -199,6 +207,146 @@ def run_tiled(t_end, window, tmp):
     return out
 
 
+def timed(fn, *args, **kw):
+    """(seconds, result) of ``fn(*args, **kw)``."""
+    t0 = time.perf_counter()
+    out = fn(*args, **kw)
+    return time.perf_counter() - t0, out
+
+
+def phases(tmp):
+    """(e) The post-processing of (a)'s run lever by lever, in this process (see the
+    module docstring): seconds of each path, the load, and the checks that the paths give
+    the same values and files."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from ltdmodel.components.train import run as runner
+    from ltdmodel.components.train.energy import energy_output_names
+    from ltdmodel.components.train.lateral import lateral_names
+    from ltdmodel.components.train.outputs import brake_timing_names
+
+    from ltdmodel.solvers.outputs import Selection, program
+
+    train = runner.consist_train(A)
+    res = train.simulate(1100.0, dt=0.05)
+    n = train.n_vehicles
+    names = list(dict.fromkeys(
+        ["s_head"] + [f"veh{k}.v" for k in range(1, n + 1)] + train.coupling_force_names()
+        + energy_output_names() + lateral_names(train) + brake_timing_names(train, res)))
+    out = {"integration_s": res.wall_time, "names": len(names), "load": os.getloadavg()}
+    fast = Selection(res.model, names)
+    out["summary_numpy_s"], Y = timed(fast.evaluate, res)
+    slow = Selection(res.model, names, backend="VM")
+    out["summary_vm_s"], R = timed(slow.evaluate, res)
+    out["identical_values"] = bool(np.array_equal(Y, R, equal_nan=True))
+    prog = program(res.model, fast.expressions)
+    out.update({"backend": fast.backend, "chunk": fast.chunk, "chunks": fast.calls,
+                "instructions": res.model.selection_function(fast.expressions)
+                .n_instructions(), "instructions_merged": len(prog.steps)})
+    say(f"(e) (a)'s post-processing lever by lever, in one process ({load()})")
+    say(f"  integration {res.wall_time:.2f} s; the summary's {len(names)} names: numpy "
+        f"{out['summary_numpy_s']:.2f} s ({fast.calls} chunks of {fast.chunk} times, "
+        f"{out['instructions_merged']:,} instructions of {out['instructions']:,} after "
+        f"merging repeats) against the VM {out['summary_vm_s']:.2f} s "
+        f"({out['summary_vm_s'] / out['summary_numpy_s']:.1f}x), identical: "
+        f"{out['identical_values']}")
+    summary = runner.summarise(train, res)
+    lean = runner.lean_names(train)
+    files = {}
+    for workers in (1, 2):
+        path = Path(tmp) / f"phase{workers}.csv"
+        out[f"csv_{workers}_s"], _ = timed(res.to_csv, path, lean, workers=workers)
+        files[workers] = path.read_bytes()
+    out["csv_identical"] = files[1] == files[2]
+    say(f"  CSV ({len(lean)} columns): one process {out['csv_1_s']:.2f} s, two "
+        f"{out['csv_2_s']:.2f} s ({out['csv_1_s'] / out['csv_2_s']:.2f}x), the same bytes: "
+        f"{out['csv_identical']}")
+    for workers in (1, 2):
+        out[f"figures_{workers}_s"], _ = timed(runner.plots, train, res, dict(summary),
+                                               Path(tmp) / f"figs{workers}", workers=workers)
+    per = {}
+    for name, draw in runner._figures(train, res, summary):
+        t_draw, fig = timed(draw, plt)
+        t_tight, _ = timed(fig.savefig, Path(tmp) / name, dpi=runner.FIGURE_DPI,
+                           bbox_inches="tight")
+        plt.close(fig)
+        fig = draw(plt)
+        t_once, ok = timed(runner.save_tight, fig, Path(tmp) / f"once_{name}")
+        plt.close(fig)
+        per[name] = {"draw_s": t_draw, "savefig_tight_s": t_tight, "save_tight_s": t_once,
+                     "one_draw": ok}
+    out["figures"] = per
+    tight = sum(v["savefig_tight_s"] for v in per.values())
+    once = sum(v["save_tight_s"] for v in per.values())
+    say(f"  figures: one process {out['figures_1_s']:.2f} s, two "
+        f"{out['figures_2_s']:.2f} s ({out['figures_1_s'] / out['figures_2_s']:.2f}x); "
+        "each (making its artists + savefig tight, two draws / save_tight, one draw): "
+        + ", ".join(f"{k} {v['draw_s']:.2f} + {v['savefig_tight_s']:.2f} / "
+                    f"{v['save_tight_s']:.2f} s" for k, v in per.items())
+        + f"; the five saved {tight:.2f} s against {once:.2f} s ({tight / once:.2f}x)")
+    say(f"  (load after: {load()})")
+    return out
+
+
+DOC = ROOT / "docs" / "architecture.md"
+BEGIN_A, END_A = "<!-- bench_outputs_a:begin -->", "<!-- bench_outputs_a:end -->"
+RESULTS_A = ROOT / "benchmarks" / "results" / "bench_outputs_a.json"
+
+
+def render_a(r):
+    """The markdown block of docs/architecture.md ("Measured again") from the results of
+    ``--only a`` (bench_outputs_a.json)."""
+    a, b, e = r["a"], r["a_no_plots"], r["e"]
+    loads = [x["load"][0] for x in (a, b, e)]
+    rows = []
+    for label, x in (("`ltd simulate ... --csv`, figures", a), ("the same, `--no-plots`", b)):
+        ok = x["postprocess_time_s"] <= x["integration_time_s"] + 1.0
+        rows.append(f"| {label} | {x['integration_time_s']:.2f} | "
+                    f"{x['postprocess_time_s']:.2f} | "
+                    f"{x['postprocess_time_s'] / x['integration_time_s']:.1f} | "
+                    f"{'met' if ok else 'not met'} | {x['peak_memory_MB']:.0f} |")
+    tight = sum(v["savefig_tight_s"] for v in e["figures"].values())
+    once = sum(v["save_tight_s"] for v in e["figures"].values())
+    return "\n".join([
+        "### Measured again (the regression; benchmarks/results/bench_outputs_a.{txt,json})",
+        "",
+        "One run of `bench_outputs.py --only a --out benchmarks/results/bench_outputs_a.txt` "
+        f"(generated: `--write-docs`), the shared 2-core machine at a load average of "
+        f"{min(loads):.1f}-{max(loads):.1f}, case (a) in processes of their own, then (e) "
+        "each lever against its alternative in one process on (a)'s run:",
+        "",
+        "| run (a), 22,001 output times | integration (s) | post-processing (s) | ratio | "
+        "target (<= integration + 1 s) | peak memory (MB) |",
+        "|---|---|---|---|---|---|",
+        *rows,
+        "",
+        f"* **the summary's one pass** ({e['names']} names, {e['chunks']} chunks of "
+        f"{e['chunk']:,} times, {e['instructions_merged']:,} instructions of "
+        f"{e['instructions']:,} after merging repeats): numpy {e['summary_numpy_s']:.2f} s "
+        f"against the VM's {e['summary_vm_s']:.2f} s "
+        f"({e['summary_vm_s'] / e['summary_numpy_s']:.1f}x), the same values: "
+        f"{'yes' if e['identical_values'] else 'NO'}; the integration in that process "
+        f"{e['integration_s']:.2f} s;",
+        f"* **the CSV**: one process {e['csv_1_s']:.2f} s, two {e['csv_2_s']:.2f} s, the same "
+        f"bytes: {'yes' if e['csv_identical'] else 'NO'};",
+        f"* **the figures**: one process {e['figures_1_s']:.2f} s, two "
+        f"{e['figures_2_s']:.2f} s; the five saved from one draw (`save_tight`) "
+        f"{once:.2f} s against `savefig(bbox_inches=\"tight\")`'s {tight:.2f} s "
+        f"({tight / once:.2f}x).",
+    ])
+
+
+def write_docs(results):
+    """Replace the block between BEGIN_A and END_A in docs/architecture.md."""
+    text = DOC.read_text()
+    head, rest = text.split(BEGIN_A)
+    _, tail = rest.split(END_A)
+    DOC.write_text(head + BEGIN_A + "\n" + render_a(results) + "\n" + END_A + tail)
+
+
 def target(label, ok, text):
     say(f"  target {label}: {text}: {'met' if ok else 'NOT met'}")
     return bool(ok)
@@ -213,7 +361,12 @@ def main():
                     help="the runs to make (default all; (d) goes with (b))")
     ap.add_argument("--tiled", nargs=3, metavar=("T_END", "WINDOW", "DIR"),
                     help="(internal) run (d) in this process")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="write docs/architecture.md's 'Measured again' from "
+                         "bench_outputs_a.json, run nothing")
     args = ap.parse_args()
+    if args.write_docs:
+        return write_docs(json.loads(RESULTS_A.read_text()))
     if args.tiled:
         return tiled(float(args.tiled[0]), float(args.tiled[1]), args.tiled[2])
     say(f"bench_outputs: {os.cpu_count()} CPUs, {load()}, python {sys.version.split()[0]}")
@@ -250,6 +403,8 @@ def run_a(args, tmp):
            r["postprocess_time_s"] <= r["integration_time_s"] + 1.0,
            f"postprocess {r['postprocess_time_s']:.2f} s <= integration "
            f"{r['integration_time_s']:.2f} s + 1 s")
+    say()
+    RESULTS["e"] = phases(tmp)
     if args.before:
         RESULTS["a_before"] = report(f"(a) before (the code of {args.before}), "
                                      "--no-plots",

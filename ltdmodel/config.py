@@ -91,14 +91,32 @@ KERNEL_FLAGS = ("-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
 CHUNK = 20_000
 
 # ---- outputs (ltdmodel.solvers.outputs) --------------------------------------------------
-#: output times per chunk when named quantities are computed from a Result's states: the
-#: memory of an evaluation is this many times (states + algebraics + names asked for),
-#: whatever the length of the run.  Building CasADi's map of a selection costs about
-#: 0.75 ms per time mapped (212 vehicles: 0.77 s for 1,024 times, 0.03 s for 64): small
-#: chunks, and the Python work per chunk is a few array copies
+#: bytes of one chunk of output times when named quantities are computed from a Result's
+#: states by numpy (ltdmodel.solvers.vectorised): the selection's work rows, its
+#: expressions and the names asked for, 8 bytes a value: the chunk's memory, whatever the
+#: length of the run (30 vehicles' summary: about 6,500 times a chunk)
+OUTPUT_CHUNK_BYTES = 24 * 2**20
+#: the fewest output times of an evaluation that numpy takes (fewer: the VM): building
+#: the numpy program costs about 30 us an instruction, the VM ~8 ns an instruction and
+#: time more than numpy (212 vehicles, 102,460 instructions: 3.6 s to build, the VM's
+#: whole evaluation of a 30 s run's 601 times 1.6 s, measured at a load of ~6)
+OUTPUT_NUMPY_MIN_TIMES = 4000
+#: output times of each evaluation checked against CasADi's virtual machine (bit for bit)
+#: before the numpy program's values are used
+OUTPUT_VERIFY_TIMES = 8
+#: output times per chunk in the virtual machine (a selection numpy does not cover):
+#: building CasADi's map of a selection costs about 0.75 ms per time mapped (212
+#: vehicles: 0.77 s for 1,024 times, 0.03 s for 64): small chunks
 OUTPUT_CHUNK = 128
-#: chunks evaluated at once, each in a worker thread (CasADi releases the GIL)
+#: VM chunks evaluated at once, each in a worker thread (CasADi releases the GIL)
 OUTPUT_THREADS = 2
+#: rows of a CSV made into text at once (``Result.to_csv``): as Python floats and strings a
+#: value takes ~100 bytes, so 1,024 rows of 88 columns ~9 MB
+CSV_ROWS = 1024
+#: processes that make a run's CSV text and its figures at once (this one and forked
+#: children, ltdmodel.solvers.forked; 1: all here), while the load average leaves a core
+#: idle (``forked.default_workers``)
+OUTPUT_WORKERS = 2
 #: selection functions (the expressions of a list of names) kept per model, most recent
 OUTPUT_FUNCTIONS = 32
 #: names written together when ``Result.to_npz`` streams its arrays into the file

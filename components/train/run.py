@@ -11,6 +11,7 @@ and the energy balance; a figure that fails is a warning in the summary, so that
 can never lose a finished run.
 """
 
+import functools
 import threading
 import time as _time
 from dataclasses import dataclass
@@ -21,13 +22,21 @@ from ltdmodel.components.data import catalogue as cat
 from ltdmodel.components.data.consist import load_consist, load_route
 from ltdmodel.components.data.record import read_record
 from ltdmodel.components.train.energy import energy_MJ, energy_output_names
-from ltdmodel.components.train.lateral import lateral_summary
-from ltdmodel.components.train.outputs import brake_timing, force_extremes, run_warnings, series
+from ltdmodel.components.train.lateral import lateral_names, lateral_summary
+from ltdmodel.components.train.outputs import (
+    brake_timing,
+    brake_timing_names,
+    evaluated,
+    force_extremes,
+    run_warnings,
+    series,
+)
 from ltdmodel.components.train.spec import PARAMETERS, TOLERANCES
 from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - for ltd sweep
 
 import ltdmodel as ltd
 from ltdmodel.errors import ModelError
+from ltdmodel.solvers.forked import default_workers, in_forks
 from ltdmodel.solvers.timing import run_times
 
 
@@ -132,11 +141,14 @@ def summarise(train, res):
     n = train.n_vehicles
     speeds = [f"veh{k}.v" for k in range(1, n + 1)]
     forces = train.coupling_force_names()
-    # one evaluation of everything the summary reads: the energy's powers share the coupler
-    # forces' expressions, and energy_MJ below finds its rows already computed (the Result
-    # keeps them)
-    Y = series(res, ["s_head"] + speeds + forces + energy_output_names())
-    s_head, V, F = Y[0], Y[1:n + 1], Y[n + 1:n + 1 + len(forces)]
+    # one evaluation of everything the summary reads (its parts share expressions: the
+    # energy's powers and the lateral forces the coupler forces'), handed to each part
+    names = ["s_head"] + speeds + forces + energy_output_names() + lateral_names(train)
+    if train.brakes:
+        names += brake_timing_names(train, res)
+    values = evaluated(res, names)
+    s_head = values["s_head"]
+    V, F = series(res, speeds, values), series(res, forces, values)
     out = {"name": train.name, "description": train.describe(), "n_vehicles": n,
            "t_end_s": float(res.t[-1]), "dt_s": float(res.t[1] - res.t[0])}
     if train.couplings:
@@ -149,13 +161,13 @@ def summarise(train, res):
         "distance_m": float(s_head[-1] - s_head[0]),
         "wall_time_s": float(res.wall_time),
         "solver_steps": int(res.stats.get("nsteps", 0)),
-        "energy_MJ": energy_MJ(res),
+        "energy_MJ": energy_MJ(res, values=values),
         "warnings": warnings,
         "overspeed": overspeed,
     })
     if train.brakes:
-        out.update(brake_timing(train, res))
-    lateral, lateral_warnings = lateral_summary(train, res)
+        out.update(brake_timing(train, res, values))
+    lateral, lateral_warnings = lateral_summary(train, res, values)
     out.update(lateral)
     out["warnings"] += lateral_warnings
     return out
@@ -200,10 +212,13 @@ def _import_pyplot():
         pass
 
 
-def plots(train, res, summary, out):
+def plots(train, res, summary, out, workers=None):
     """The standard figures (FIGURES, those that apply to the train), written to the folder
     ``out``; returns their paths.  A figure that fails is not drawn and does not stop the
-    others: a warning naming it is appended to ``summary["warnings"]``."""
+    others: a warning naming it is appended to ``summary["warnings"]``.  The figures are
+    drawn by ``workers`` processes at once (default ``default_workers()``: this one and a
+    forked child while a core is idle, ltdmodel.solvers.forked), each figure whole in one
+    of them."""
     for thread in _PRELOAD:  # matplotlib imported during the run
         thread.join()
     import matplotlib
@@ -213,20 +228,73 @@ def plots(train, res, summary, out):
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    figures = _figures(train, res, summary)
+    done = in_forks([functools.partial(_figure_file, plt, draw, out / name)
+                     for name, draw in figures],
+                    default_workers() if workers is None else workers)
     figs = []
-    for name, draw in _figures(train, res, summary):
-        before = set(plt.get_fignums())
-        try:
-            fig = draw(plt)
-            fig.savefig(out / name, dpi=110, bbox_inches="tight")
-        except Exception as err:  # noqa: BLE001 - a figure must never lose the run
-            summary.setdefault("warnings", []).append(figure_warning(name, err))
-            continue
-        finally:
-            for num in set(plt.get_fignums()) - before:
-                plt.close(num)
-        figs.append(str(out / name))
+    for (name, _), path in zip(figures, done):
+        if isinstance(path, Exception):
+            summary.setdefault("warnings", []).append(figure_warning(name, path))
+        else:
+            figs.append(path)
     return figs
+
+
+def _figure_file(plt, draw, path):
+    """Draw one figure (``draw(plt) -> Figure``) into ``path``; returns the path as text.
+    Every figure the drawing opened is closed, whether it succeeds or not."""
+    before = set(plt.get_fignums())
+    try:
+        fig = draw(plt)
+        if not save_tight(fig, path):
+            fig.savefig(path, dpi=FIGURE_DPI, bbox_inches="tight")
+    finally:
+        for num in set(plt.get_fignums()) - before:
+            plt.close(num)
+    return str(path)
+
+
+#: dots per inch of the figures; inches of white kept around a figure's drawing
+FIGURE_DPI, FIGURE_PAD = 110, 0.1
+
+
+def save_tight(fig, path, margin=0.5):
+    """Write ``fig`` as a PNG cropped to its drawing plus FIGURE_PAD, from one draw (Agg)
+    on a canvas ``margin`` inches larger than the figure each side: ``savefig(bbox_inches=
+    "tight")`` draws a figure twice, once to find its extent (both are timed in
+    benchmarks/results/bench_outputs_a.txt, (e)).  The crop is the extent of the pixels unlike
+    the background, so the image is within a few pixels of the tight one's size.  False
+    (nothing written) when the drawing reaches the canvas's edge or the buffer is not the
+    size expected: the caller saves it the usual way."""
+    import io
+
+    from matplotlib.colors import to_rgba
+    from matplotlib.image import imsave
+    from matplotlib.transforms import Bbox
+
+    w, h = fig.get_size_inches()
+    box = Bbox.from_extents(-margin, -margin, w + margin, h + margin)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="raw", dpi=FIGURE_DPI, bbox_inches=box)
+    raw = np.frombuffer(buf.getvalue(), np.uint8)
+    width = int(round(box.width * FIGURE_DPI))
+    height = raw.size // (4 * width)
+    if height * width * 4 != raw.size:
+        return False
+    img = raw.reshape(height, width, 4)
+    face = np.round(np.array(to_rgba(fig.get_facecolor())) * 255).astype(np.uint8)
+    ink = img.view(np.uint32)[..., 0] != face.view(np.uint32)[0]  # a pixel as one word
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if (rows.size == 0 or rows[0] == 0 or cols[0] == 0 or rows[-1] == height - 1
+            or cols[-1] == width - 1):
+        return False
+    pad = int(round(FIGURE_PAD * FIGURE_DPI))
+    # zlib's fastest level: level 6 took about a tenth of a figure's time; ~10 % larger files
+    imsave(path, img[max(rows[0] - pad, 0):rows[-1] + pad + 1,
+                     max(cols[0] - pad, 0):cols[-1] + pad + 1], dpi=FIGURE_DPI,
+           pil_kwargs={"compress_level": 1})
+    return True
 
 
 def figure_warning(name, err):

@@ -1,12 +1,16 @@
 """Result of a simulation: the states of a run, named quantities on demand, export."""
 
 import csv
+import functools
+import os
+import shutil
 import zipfile
 
 import numpy as np
 
-from ltdmodel.config import NPZ_NAMES_PER_PASS
+from ltdmodel.config import CSV_ROWS, NPZ_NAMES_PER_PASS
 from ltdmodel.errors import ModelError
+from ltdmodel.solvers.forked import can_fork, default_workers, in_forks
 from ltdmodel.solvers.outputs import Selection
 
 
@@ -46,8 +50,8 @@ class Result:
 
     def selection(self, names, chunk=None, known=None):
         """The :class:`~ltdmodel.solvers.outputs.Selection` of ``names`` (``chunk``: output
-        times per evaluation, default ``OUTPUT_CHUNK`` of ltdmodel.config; ``known``: name
-        -> values already computed)."""
+        times per evaluation, default by the memory bound of ltdmodel.config's
+        OUTPUT_CHUNK_BYTES; ``known``: name -> values already computed)."""
         return Selection(self.model, names, chunk, known)
 
     def evaluate(self, names, chunk=None):
@@ -110,22 +114,65 @@ class Result:
                 self.model.observable_index(n)  # raises with suggestions
         return names
 
-    def to_csv(self, path, names=None, chunk=None):
+    def to_csv(self, path, names=None, chunk=None, workers=None):
         """Write ``t`` and the chosen quantities (default all) as CSV, units in the header.
 
         The values are computed and written one chunk of output times at a time
         (:meth:`selection`), each number as Python's ``repr`` (the shortest text that
         reads back to the same double, as the csv module writes it), so memory stays at
-        one chunk however long the run."""
+        one chunk however long the run.  The text of ``workers`` consecutive parts of the
+        run (default ``ltdmodel.solvers.forked.default_workers()``: 2 while a core is
+        idle) is made at once, the first here, the others in forked processes each into a
+        file of its own beside ``path``, appended in order: the same file."""
         names = self._columns(names)
         info = self.model.info
+        n = self.t.size
+        parts = max(1, min(default_workers() if workers is None else int(workers), n))
+        if not can_fork():
+            parts = 1
+        bounds = [n * k // parts for k in range(parts + 1)]
         with open(path, "w", newline="") as fh:
             csv.writer(fh).writerow(["t [s]"] + [f"{n} [{info[n].unit}]" if n in info else n
                                                  for n in names])
+            fh.flush()  # nothing buffered is inherited by a forked part
+            tasks = [functools.partial(self._csv_part, path, names, chunk, k, a, b,
+                                       fh if k == 0 else None)
+                     for k, (a, b) in enumerate(zip(bounds, bounds[1:]))]
+            done = in_forks(tasks, parts)
+            try:
+                for k, part in enumerate(done):
+                    if isinstance(part, OSError) or (k == 0 and isinstance(part, Exception)):
+                        raise part
+                for k, part in enumerate(done[1:], start=1):
+                    if isinstance(part, Exception):  # a worker that failed: its rows here
+                        self._csv_part(path, names, chunk, k, bounds[k], bounds[k + 1], fh)
+                        continue
+                    with open(part, newline="") as src:
+                        shutil.copyfileobj(src, fh)
+            finally:
+                for part in done[1:]:
+                    if isinstance(part, str) and os.path.exists(part):
+                        os.remove(part)
+
+    def _csv_part(self, path, names, chunk, k, a, b, fh=None):
+        """The CSV rows of the output times a..b, into ``fh`` or (``fh`` None) into the
+        file ``path.part{k}``, whose name is returned."""
+        part = None if fh is not None else f"{path}.part{k}"
+        out = fh if fh is not None else open(part, "w", newline="")
+        try:
             row = ",".join(["%r"] * (len(names) + 1))
-            for a, b, Y in self.selection(names, chunk, self._memo).chunks(self):
-                block = np.vstack([self.t[None, a:b], Y]).T.tolist()
-                fh.write("".join([row % tuple(r) + "\r\n" for r in block]))
+            sel = self.selection(names, chunk, self._memo)
+            for c0, c1, Y in sel.chunks(self, a, b):
+                # the text of CSV_ROWS rows at a time: as Python floats and text a row
+                # takes ~100 bytes a value, 10x its values in the chunk
+                for r0 in range(0, c1 - c0, CSV_ROWS):
+                    r1 = min(r0 + CSV_ROWS, c1 - c0)
+                    block = np.vstack([self.t[None, c0 + r0:c0 + r1], Y[:, r0:r1]]).T.tolist()
+                    out.write("".join([row % tuple(r) + "\r\n" for r in block]))
+        finally:
+            if fh is None:
+                out.close()
+        return part
 
     def to_npz(self, path, names=None):
         """``t`` and the chosen quantities (default all) as an ``.npz`` file (numpy's
