@@ -10,7 +10,9 @@ Environment variables:
 * ``LTDMODEL_CODEGEN``: "0" forces CasADi's virtual machine instead of compiled C
   (:func:`codegen_enabled`);
 * ``LTDMODEL_CACHE``: the folder of compiled libraries (:func:`cache_dir`; default
-  ``~/.cache/ltdmodel``).
+  ``~/.cache/ltdmodel``);
+* ``LTDMODEL_MODEL_CACHE``: "0" turns the whole-model cache of the run path off
+  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`).
 """
 
 import os
@@ -90,6 +92,18 @@ KERNEL_FLAGS = ("-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
 #: default largest number of SX instructions per generated C function
 CHUNK = 20_000
 
+# ---- the whole-model cache (ltdmodel.codegen.model_cache) ---------------------------------
+#: ``ltd run`` of the simulated studies (and ``ltd simulate``) load a build they made before
+#: (the compiled model and the train's plain data) instead of building it again, keyed by
+#: a hash of the sources, the versions and the build's inputs; ``LTDMODEL_MODEL_CACHE=0``
+#: (or False here) always builds
+MODEL_CACHE = True
+#: the folder of those files, inside :func:`cache_dir`
+MODEL_CACHE_FOLDER = "models"
+#: the files of the source tree hashed into the model cache's key, by suffix: the code,
+#: the catalogue, the consists and routes
+MODEL_CACHE_SOURCES = (".py", ".toml", ".csv", ".json")
+
 # ---- outputs (ltdmodel.solvers.outputs) --------------------------------------------------
 #: output times per chunk when named quantities are computed from a Result's states: the
 #: memory of an evaluation is this many times (states + algebraics + names asked for),
@@ -117,3 +131,14 @@ def codegen_enabled():
 def cache_dir():
     """Directory of the compiled libraries (``$LTDMODEL_CACHE`` or ``~/.cache/ltdmodel``)."""
     return Path(os.environ.get("LTDMODEL_CACHE") or Path.home() / ".cache" / "ltdmodel")
+
+
+def model_cache_enabled():
+    """:data:`MODEL_CACHE`, unless ``LTDMODEL_MODEL_CACHE`` is "0" (off) or "1" (on)."""
+    value = os.environ.get("LTDMODEL_MODEL_CACHE", "")
+    return {"0": False, "1": True}.get(value, MODEL_CACHE)
+
+
+def model_cache_dir():
+    """Directory of the whole-model cache: ``models/`` in :func:`cache_dir`."""
+    return cache_dir() / MODEL_CACHE_FOLDER

@@ -22,10 +22,12 @@ Definitions (docs/validation.md):
 
 import time
 
+import ltdmodel.studies
 import numpy as np
 from ltdmodel.components.draft_gears.friction_gear import TABLES
 from ltdmodel.components.train.energy import energy_MJ
 from ltdmodel.components.train.outputs import brake_timing
+from ltdmodel.components.train.record import built
 from ltdmodel.studies.rigs import (  # noqa: F401 - the former names of this module, re-exported
     DT,
     HEADLINE,
@@ -76,6 +78,14 @@ def study_train(args):
                        brake=getattr(args, "brake", "calibrated"))
 
 
+def study_inputs(args):
+    """What the train of ``study_train(args)`` depends on besides the sources (the key of
+    the whole-model cache, components.train.record.built)."""
+    return ("full-braking", args.gear, args.wagons, args.speed_kmh,
+            getattr(args, "locomotives", 2), getattr(args, "tables", "softplus"),
+            getattr(args, "brake", "calibrated"))
+
+
 def check(args):
     """The checks between the options (``Study.check``): an error message or None."""
     locomotives = getattr(args, "locomotives", 2)
@@ -92,9 +102,11 @@ def run(args):
     message = check(args)  # also when run() is called without the command line
     if message:
         raise ltd.ModelError(message)
-    train = study_train(args)
+    # the train's record and compiled model, from the model cache on a warm run
+    train, model, _ = built(study_inputs(args), lambda: study_train(args),
+                            (ltdmodel.studies,))
     build = time.perf_counter() - tb
-    model, res, compile_time = run_braking(train)
+    model, res, compile_time = run_braking(train, model=model)
     a = analyse(train, res)
     out = {
         "gear": args.gear,

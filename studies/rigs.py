@@ -98,10 +98,12 @@ def build_train(gear="wedge", wagons=None, speed_kmh=79.6, params=None, consist=
                  brake_commands=brake_commands, **train_kw)
 
 
-def run_braking(train, *, t_end=T_END, params=None, progress=None, dt=DT, **options):
-    """Compile and simulate on a grid of dt (s); returns (model, result, compile time s)."""
+def run_braking(train, *, t_end=T_END, params=None, progress=None, dt=DT, model=None,
+                **options):
+    """Compile (unless ``model``, the train's compiled model, is given) and simulate on a
+    grid of dt (s); returns (model, result, compile time s)."""
     tc = time.perf_counter()
-    model = ltd.compile(train)
+    model = ltd.compile(train) if model is None else model
     compile_time = time.perf_counter() - tc
     opts = dict(TOLERANCES)
     opts.update(options)

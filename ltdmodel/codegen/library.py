@@ -414,6 +414,17 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
     return model.function(("codegen-key", compiler, tuple(flags), kernels), key)
 
 
+def restore_key(model, key, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
+    """Give ``model`` its :func:`grouped_key` without computing it (a model restored from
+    the model cache, ltdmodel.codegen.model_cache, whose key was saved with it)."""
+    model.function(("codegen-key", compiler, tuple(flags), kernels), lambda: key)
+
+
+def library_path(key, directory=None):
+    """The file of the grouped library of cache key ``key``."""
+    return (Path(directory) if directory else cache_dir()) / f"ltd_{key}.so"
+
+
 def grouped_library_functions(model, compiler="gcc", flags=GROUPED_FLAGS, directory=None,
                               kernels=True):
     """``(daeF, jacF)`` of the compiled grouped library of ``model`` (built if needed), the

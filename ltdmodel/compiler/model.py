@@ -28,10 +28,16 @@ class Model:
     def __init__(self, *, name, x, z, p, t, ode, alg, state_names, state_start, state_nominal,
                  alg_names, alg_start, alg_labels, parameters, parameter_names,
                  observable_names, observables, info, n_equations_flat, constraints=(),
-                 grouped=None):
+                 grouped=None, symbolic=None):
         self.name = name
-        self.x, self.z, self.p, self.t = x, z, p, t
-        self.ode, self.alg = ode, alg
+        # the SX of the DAE; ``symbolic``: instead, a function that returns them on first
+        # use (a model restored from the model cache, ltdmodel.codegen.model_cache: its
+        # run needs only the compiled library, its outputs the observables)
+        self._sx = None if symbolic else {"x": x, "z": z, "p": p, "t": t, "ode": ode,
+                                          "alg": alg, "observables": observables}
+        self._load_symbolic = symbolic
+        self._sizes = ((len(state_names), len(alg_names), len(parameter_names)) if symbolic
+                       else (x.numel(), z.numel(), p.numel()))
         self.state_names = state_names
         self.state_start = state_start
         self.state_nominal = state_nominal
@@ -41,7 +47,6 @@ class Model:
         self.parameters = parameters
         self.parameter_names = parameter_names
         self.observable_names = observable_names
-        self.observables = observables
         self.info = info
         self.n_equations_flat = n_equations_flat
         #: the components' relations among parameters (ltdmodel.modelling.constraints)
@@ -54,18 +59,59 @@ class Model:
         self._selections = OrderedDict()  # names -> selection Function, most recent last
         self.builds = 0  # how many integrators / functions were built (for tests)
 
+    # -- the symbolic DAE ---------------------------------------------------------------
+    def _symbolic(self, name):
+        if self._sx is None:
+            self._sx = self._load_symbolic()
+        return self._sx[name]
+
+    @property
+    def x(self):
+        """The states (SX column)."""
+        return self._symbolic("x")
+
+    @property
+    def z(self):
+        """The algebraic unknowns (SX column)."""
+        return self._symbolic("z")
+
+    @property
+    def p(self):
+        """Every parameter's symbol (SX column)."""
+        return self._symbolic("p")
+
+    @property
+    def t(self):
+        """The time symbol."""
+        return self._symbolic("t")
+
+    @property
+    def ode(self):
+        """x' as an expression of x, z, p, t."""
+        return self._symbolic("ode")
+
+    @property
+    def alg(self):
+        """The algebraic residuals, 0 = alg(x, z, p, t)."""
+        return self._symbolic("alg")
+
+    @property
+    def observables(self):
+        """Every named quantity (observable_names order) in x, z, p, t."""
+        return self._symbolic("observables")
+
     # -- sizes and description ----------------------------------------------------------
     @property
     def nx(self):
-        return self.x.numel()
+        return self._sizes[0]
 
     @property
     def nz(self):
-        return self.z.numel()
+        return self._sizes[1]
 
     @property
     def np(self):
-        return self.p.numel()
+        return self._sizes[2]
 
     def __repr__(self):
         return (f"Model({self.name!r}: {self.nx} states, {self.nz} algebraic, "
@@ -177,6 +223,12 @@ class Model:
         return self.function("residual", lambda: ca.Function(
             "residual", [self.x, self.z, self.p, self.t], [self.ode, self.alg],
             ["x", "z", "p", "t"], ["ode", "alg"]))
+
+    def start_residual_function(self):
+        """``F(x, z, p, t) -> (ode, alg)`` for the check of a start (finite residuals):
+        :meth:`residual_function`, or the compiled library's for a model restored from the
+        model cache (the same residual; its SX is not rebuilt for the check)."""
+        return self._cache.get("start-residual") or self.residual_function()
 
     def observable_function(self):
         """``F(x, z, p, t) -> every named quantity`` in unscaled states."""

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from ltdmodel.errors import ConstraintError, ModelError
+from ltdmodel.modelling.component import Constraint
 
 #: bisection steps of the boundary of a constraint along one parameter (relative
 #: resolution 2**-60 of the bracket)
@@ -61,6 +62,38 @@ def compiled(model):
     if c is None:
         c = model._constraints_compiled = _Compiled(model)
     return c
+
+
+class _Owner:
+    """Where a restored constraint was declared (the text of its owner's ``_where()``)."""
+
+    def __init__(self, where):
+        self.where = where
+
+    def _where(self):
+        return self.where
+
+
+def saved(model):
+    """The model's constraints as plain data (ltdmodel.codegen.model_cache): the
+    serialised function p -> (lhs, rhs), each constraint's parameters, and per constraint
+    (text, reason, strict, where declared)."""
+    cc = compiled(model)
+    rows = [(c.text, c.reason, c.strict, c.owner._where()) for c in cc.constraints]
+    return {"function": cc.f.serialize(), "uses": cc.uses, "rows": rows}
+
+
+def restore(model, data):
+    """Attach :func:`saved`'s ``data`` to a model restored without its symbols: its
+    checks, bounds and messages are those of the model it was saved from."""
+    cc = _Compiled.__new__(_Compiled)
+    cc.constraints = [Constraint(None, None, strict, text, reason, _Owner(where))
+                      for text, reason, strict, where in data["rows"]]
+    cc.uses = data["uses"]
+    cc.f = ca.Function.deserialize(data["function"])
+    cc.strict = np.array([c.strict for c in cc.constraints], dtype=bool)
+    model.constraints = cc.constraints
+    model._constraints_compiled = cc
 
 
 def check(model, p):

@@ -263,7 +263,7 @@ def segment_integrator(model, n, **options):
 
 def check_initial(model, x0, z0, p, t0, initial):
     """Report non-finite residuals and initial values the states contradict."""
-    ode, alg = model.residual_function()(x0, z0, p, t0)
+    ode, alg = model.start_residual_function()(x0, z0, p, t0)
     ode, alg = np.asarray(ode).ravel(), np.asarray(alg).ravel()
     bad = [model.state_names[i] for i in np.flatnonzero(~np.isfinite(ode))]
     bad += [model.alg_labels[i] for i in np.flatnonzero(~np.isfinite(alg))]

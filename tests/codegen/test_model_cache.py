@@ -1,0 +1,107 @@
+"""The whole-model cache (ltdmodel.codegen.model_cache): a restored model runs as the one
+it was saved from, its key follows every source file and input, and a bad file is
+removed with a warning and built again."""
+
+import types
+
+import numpy as np
+import pytest
+
+import ltdmodel as ltd
+from ltdmodel.codegen import library, model_cache
+from ltdmodel.errors import ModelError
+
+T = np.linspace(0.0, 0.05, 501)
+
+
+@pytest.fixture
+def saved(codegen_cache, two_masses):
+    """A compiled two-mass model, its library built, saved under a key of its own."""
+    model = ltd.compile(two_masses())
+    f, why = library.grouped_dae_function(model)
+    assert f is not None, why
+    k = model_cache.key(("two-mass", 1))
+    model_cache.save(k, model, {"note": "extra"})
+    return model, k, codegen_cache / "models"
+
+
+def test_a_restored_model_runs_bit_identical_to_the_one_saved(saved):
+    model, k, _ = saved
+    restored, extra = model_cache.load(k)
+    assert extra == {"note": "extra"}
+    assert (restored.nx, restored.nz, restored.np) == (model.nx, model.nz, model.np)
+    a = ltd.simulate(model, T, params={"spring.c": 2e6})
+    b = ltd.simulate(restored, T, params={"spring.c": 2e6})
+    assert b.stats["backend"] == "C grouped"
+    assert np.array_equal(a.x, b.x)
+    assert np.array_equal(a["spring.f"], b["spring.f"])  # observables: from the .sx file
+    # the bounds' messages are the saved model's
+    for m in (model, restored):
+        with pytest.raises(ModelError) as err:
+            m.parameter_vector({"spring.c": -1.0})
+        assert str(err.value) == ("model 'sim': parameter 'c' = -1.0 N/m must be positive "
+                                  "(stiffness)")
+
+
+def test_the_key_follows_the_inputs_and_every_source_and_data_file(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "data").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "data" / "wagon.toml").write_text("mass_t = 93\n")
+    module = types.SimpleNamespace(__file__=str(pkg / "__init__.py"))
+    k = model_cache.key(("a", 1), (module,))
+    assert model_cache.key(("a", 1), (module,)) == k
+    assert model_cache.key(("a", 2), (module,)) != k
+    keys = {k}
+    for path, text in (("data/wagon.toml", "mass_t = 94\n"), ("__init__.py", "x = 1\n"),
+                       ("new.py", "")):
+        (pkg / path).write_text(text)
+        model_cache.tree_digest.cache_clear()  # a new process: sources hashed again
+        keys.add(model_cache.key(("a", 1), (module,)))
+    assert len(keys) == 4
+    (pkg / "notes.txt").write_text("not a source")
+    model_cache.tree_digest.cache_clear()
+    assert model_cache.key(("a", 1), (module,)) in keys
+
+
+def test_a_corrupt_or_truncated_file_is_removed_with_a_warning(saved):
+    _, k, folder = saved
+    pkl, sx = folder / f"{k}.pkl", folder / f"{k}.sx"
+    sx.write_bytes(sx.read_bytes()[:-10])
+    with pytest.warns(RuntimeWarning, match=rf"model cache: cannot read {pkl} \(ValueError: "
+                      rf"{k}.sx is missing or of the wrong size\); removed, the model is "
+                      "built again"):
+        assert model_cache.load(k) is None
+    assert not pkl.exists() and not sx.exists()
+    assert model_cache.load(k) is None  # no entry: a plain miss
+
+
+def test_a_corrupt_pickle_is_removed_with_a_warning(saved):
+    _, k, folder = saved
+    (folder / f"{k}.pkl").write_bytes(b"not a pickle")
+    with pytest.warns(RuntimeWarning, match="model cache: cannot read .* removed, the model "
+                      "is built again"):
+        assert model_cache.load(k) is None
+
+
+def test_a_corrupt_symbolic_file_is_rebuilt_when_first_needed(saved, two_masses):
+    model, k, folder = saved
+    sx = folder / f"{k}.sx"
+    sx.write_bytes(b"x" * sx.stat().st_size)  # the right size, unreadable
+    restored, _ = model_cache.load(k)
+    with pytest.raises(ModelError, match=rf"model cache: cannot read {sx} \(Deserializing"
+                       r"Stream sanity check failed.*\); delete it \(or set "
+                       r"LTDMODEL_MODEL_CACHE=0\) and run again"):
+        restored.observables  # noqa: B018 - reading it is the test
+    sx.write_bytes(b"x" * sx.stat().st_size)
+    restored, _ = model_cache.load(k, rebuild=lambda: ltd.compile(two_masses()))
+    a = ltd.simulate(restored, T)
+    with pytest.warns(RuntimeWarning, match=f"model cache: cannot read {sx}"):
+        f = a["spring.f"]
+    assert np.array_equal(f, ltd.simulate(model, T)["spring.f"])
+
+
+def test_a_removed_library_is_a_miss(saved):
+    model, k, _ = saved
+    library.library_path(library.grouped_key(model)).unlink()
+    assert model_cache.load(k) is None
