@@ -40,7 +40,7 @@ CASES = {"212-wedge": ("wedge", None, 2), "212-lookup": ("lookup", None, 2),
 TARGETS = {("212", "warm"): 0.5, ("212", "cold"): 2.0, ("848", "warm"): 2.0,
            ("848", "cold"): 6.0}
 PHASES = ("train", "flatten", "connect", "aliases", "definitions", "structure", "assemble",
-          "grouping", "key", "C", "integrator")
+          "grouping", "key", "C", "model cache", "integrator")
 
 
 def load():
@@ -90,6 +90,44 @@ def one_build(case, templates, warm):
             "backend": why.split(";")[0], "states": model.nx}
 
 
+def one_cached(case):
+    """In this process: the build of ``case`` as ``ltd run full-braking`` makes it, through
+    the whole-model cache (components.train.record.built: loaded on a hit, else built,
+    compiled and saved), then the integrator; and, not part of the build, the first
+    outputs' cost on a hit (the model's SX read from its file)."""
+    from argparse import Namespace
+
+    import ltdmodel.studies
+    import numpy as np
+    from ltdmodel.components.train.record import built
+    from ltdmodel.components.train.spec import TOLERANCES
+    from ltdmodel.studies.full_braking import study_inputs, study_train
+
+    from ltdmodel.codegen import model_cache
+    from ltdmodel.solvers.simulate import integrator
+
+    gear, wagons, locos = CASES[case]
+    args = Namespace(gear=gear, wagons=wagons, speed_kmh=79.6, locomotives=locos,
+                     tables="softplus", brake="calibrated")
+    times = {}
+    t0 = time.perf_counter()
+    record, model, _ = built(study_inputs(args), lambda: study_train(args),
+                             (ltdmodel.studies,))
+    times["model cache"] = time.perf_counter() - t0
+    t = np.linspace(0.0, 100.0, 10001)
+    t0 = time.perf_counter()
+    integrator(model, t, **TOLERANCES)
+    times["integrator"] = time.perf_counter() - t0
+    hit = model_cache.stats["hits"] == 1
+    t0 = time.perf_counter()
+    model.observables  # noqa: B018 - the deferred part: the SX of the outputs
+    deferred = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {"phases": times, "total": sum(times.values()), "peak_MB": peak,
+            "hit": hit, "deferred_s": deferred if hit else None, "states": model.nx,
+            "vehicles": record.n_vehicles}
+
+
 def one_integration():
     """In this process: the 848-vehicle brake, built warm and integrated once."""
     import numpy as np
@@ -133,8 +171,7 @@ BEGIN, END = "<!-- bench_build:begin -->", "<!-- bench_build:end -->"
 
 def render(results):
     """The markdown block of docs/architecture.md (``--write-docs``) from the results."""
-    phases = ("train", "flatten", "connect", "aliases", "definitions", "structure",
-              "assemble", "grouping", "key", "C", "integrator")
+    phases = PHASES
     lines = ["| case | build | total (s) | " + " | ".join(phases) + " | peak (MB) | load "
              "| of the plain build |", "|---" * (len(phases) + 6) + "|"]
     for case, runs in results.items():
@@ -155,6 +192,13 @@ def render(results):
         lines.append(f"* {case}: the train's construction with templates takes "
                      f"{t['phases']['train'] / ref['phases']['train']:.2f} of the plain "
                      f"code's time, the whole warm build {t['total'] / ref['total']:.2f}.")
+        if "model cache warm" in runs:
+            c, miss = runs["model cache warm"], runs["model cache miss"]
+            lines.append(f"  Through the model cache: warm {c['total']:.2f} s "
+                         f"({c['total'] / t['total']:.2f} of the templates' warm build in "
+                         f"the same run), and {c['deferred_s']:.2f} s more when the first "
+                         f"outputs read the model's SX; a miss {miss['total']:.2f} s (the "
+                         f"warm build and saving it).")
     r = results.get("848-integration")
     if r:
         lines += ["", f"848 vehicles, integrated once (100 s, warm library): "
@@ -183,6 +227,7 @@ def main(argv=None):
     ap.add_argument("--one", nargs=3, metavar=("CASE", "TEMPLATES", "WARM"),
                     help=argparse.SUPPRESS)
     ap.add_argument("--integration", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--cached", metavar="CASE", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
         case, templates, warm = args.one
@@ -190,6 +235,9 @@ def main(argv=None):
         return
     if args.integration:
         print(json.dumps(one_integration()))
+        return
+    if args.cached:
+        print(json.dumps(one_cached(args.cached)))
         return
     if args.write_docs:
         write_docs(args.out.with_suffix(".json"))
@@ -210,6 +258,10 @@ def main(argv=None):
                 at = load()
                 runs[label] = in_process(["--one", case, templates, warm], cache)
                 runs[label]["load"] = at
+            for label in ("model cache miss", "model cache warm"):  # the library warm
+                at = load()
+                runs[label] = in_process(["--cached", case], cache)
+                runs[label]["load"] = at
             for label, r in runs.items():
                 ref = runs["plain warm"] if label == "templates warm" else None
                 lines.append(row(case, label, r, ref))
@@ -225,6 +277,10 @@ def main(argv=None):
             lines.append(f"  {case} {cache}: {r['total']:.2f} s against {target} s: "
                          f"{'met' if r['total'] <= target else 'NOT met'} (train "
                          f"{train:.2f} s, the rest {r['total'] - train:.2f} s)")
+        r, target = runs["model cache warm"], TARGETS[size, "warm"]
+        lines.append(f"  {case} warm through the model cache: {r['total']:.2f} s against "
+                     f"{target} s: {'met' if r['total'] <= target else 'NOT met'} (+ "
+                     f"{r['deferred_s']:.2f} s at the first outputs)")
     if args.integrate_848:
         with tempfile.TemporaryDirectory() as cache:
             at = load()
@@ -238,7 +294,7 @@ def main(argv=None):
                   f"process {r['peak_MB']:.0f} MB against 2,048 MB: "
                   f"{'met' if r['peak_MB'] <= 2048 else 'NOT met'}; distance "
                   f"{r['distance_m']} m, peak {r['peak_kN']} kN (load {r['load']} at its start)"]
-    print("\n".join(lines[-(len(results) * 2 + 2):]), flush=True)
+    print("\n".join(lines[-(len(results) * 3 + 2):]), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
     args.out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")

@@ -26,8 +26,12 @@ plain call to ``NAME`` for it; the kernels' object file is linked into the same 
 (ltdmodel.codegen.library).
 """
 
+import hashlib
+import json
 import math
 import os
+import platform
+import shutil
 import subprocess
 import tempfile
 from pathlib import Path
@@ -35,7 +39,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ltdmodel.config import KERNEL_FLAGS
+from ltdmodel.config import KERNEL_FLAGS, cache_dir
 
 
 class Unsupported(ValueError):
@@ -279,6 +283,8 @@ def lanes(n):
 
 
 _PROBED = {}
+#: version of the probe's record on disk (part of its file name)
+PROBE_VERSION = 1
 
 
 def _cpu_has(flag):
@@ -295,9 +301,48 @@ def vector_flags(compiler="gcc"):
     when the CPU has it, and libmvec's vector maths for the functions a test kernel
     calling them compiles and links with (all of :data:`VECTOR_MATHS`, glibc >= 2.35, or
     the classic exp, log, pow, sin, cos; linked with ``-z defs`` so that a missing vector
-    symbol fails the build, not a run), else scalar maths in the vectorised loop."""
+    symbol fails the build, not a run), else scalar maths in the vectorised loop.  The
+    result is kept in the cache folder (:func:`_probe_record`), so a process does not
+    run the probe's two compilations again (about 0.26 s)."""
     if compiler in _PROBED:
         return _PROBED[compiler]
+    record = _probe_record(compiler)
+    try:  # probed before on this machine with this compiler: its record (two gcc runs less)
+        flags, libs = json.loads(record.read_text())
+        _PROBED[compiler] = (tuple(flags), tuple(libs))
+        return _PROBED[compiler]
+    except (OSError, ValueError, TypeError):
+        pass
+    chosen = _probe(compiler)
+    _PROBED[compiler] = chosen
+    try:
+        record.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=record.parent, prefix=record.name + ".")
+        with os.fdopen(fd, "w") as out:
+            json.dump(chosen, out)
+        os.replace(tmp, record)  # atomic: a concurrent run reads all or nothing
+    except OSError:
+        pass  # a read-only cache: probed again next time
+    return chosen
+
+
+def _probe_record(compiler):
+    """The file of the probe's result in the cache folder, named by what decides it: the
+    compiler's executable (its path, size and time), the CPU's AVX2, the C library's
+    version, the kernels' flags and maths functions."""
+    path = shutil.which(compiler) or compiler
+    try:
+        st = os.stat(path)
+        exe = (os.path.realpath(path), st.st_size, st.st_mtime_ns)
+    except OSError:
+        exe = (path,)
+    ident = (PROBE_VERSION, exe, _cpu_has("avx2"), platform.libc_ver(), KERNEL_FLAGS,
+             VECTOR_MATHS)
+    return cache_dir() / f"probe_{hashlib.sha256(repr(ident).encode()).hexdigest()[:16]}.json"
+
+
+def _probe(compiler):
+    """The probe itself: test kernels compiled and linked (see :func:`vector_flags`)."""
     isas = [("-mavx2",), ()] if _cpu_has("avx2") else [()]
     sets = [VECTOR_MATHS, ("exp", "log", "pow", "sin", "cos")]
     candidates = [(isa, fns) for isa in isas for fns in sets] + [((), ())]
@@ -320,7 +365,6 @@ def vector_flags(compiler="gcc"):
             if ok:
                 chosen = (flags, libs)
                 break
-    _PROBED[compiler] = chosen
     return chosen
 
 

@@ -19,8 +19,9 @@ build depends on, and on the next run loads it instead:
 It is a cache of a build's result, not a faster build: a miss builds as before.  The key
 (:func:`key`) is a hash of every source and data file of ``ltdmodel`` and of the packages
 the caller names (the component library, the studies), of Python's, CasADi's and numpy's
-versions, of :data:`FORMAT`, and of the caller's ``inputs`` (the build's arguments and the
-bytes of its input files).  Files: ``<key>.pkl`` and ``<key>.sx`` in
+versions, of :data:`FORMAT`, of the kernels' flags on this machine
+(``ltdmodel.codegen.kernels.vector_flags``), and of the caller's ``inputs`` (the build's
+arguments and the bytes of its input files).  Files: ``<key>.pkl`` and ``<key>.sx`` in
 :func:`ltdmodel.config.model_cache_dir`; a file that cannot be read is removed with a
 warning and the build runs again.  ``LTDMODEL_MODEL_CACHE=0`` turns it off.
 """
@@ -39,6 +40,7 @@ import numpy as np
 
 import ltdmodel
 from ltdmodel.codegen import library
+from ltdmodel.codegen.kernels import vector_flags
 from ltdmodel.compiler.assemble import VarInfo
 from ltdmodel.compiler.model import Model
 from ltdmodel.config import MODEL_CACHE_SOURCES, model_cache_dir
@@ -82,8 +84,9 @@ def key(inputs, packages=()):
     the build's arguments and the bytes of its files) with the sources of ``ltdmodel``
     and ``packages`` (:func:`source_digest`)."""
     h = hashlib.sha256(source_digest(packages).encode())
+    # the kernels' flags on this machine: the saved library key was made with them
     h.update(repr((FORMAT, platform.python_version(), ca.__version__, np.__version__,
-                   inputs)).encode())
+                   vector_flags(), inputs)).encode())
     return h.hexdigest()[:32]
 
 

@@ -2,6 +2,7 @@
 it was saved from, its key follows every source file and input, and a bad file is
 removed with a warning and built again."""
 
+import json
 import types
 
 import numpy as np
@@ -105,3 +106,27 @@ def test_a_removed_library_is_a_miss(saved):
     model, k, _ = saved
     library.library_path(library.grouped_key(model)).unlink()
     assert model_cache.load(k) is None
+
+
+def test_the_kernels_probe_is_kept_on_disk_and_probed_again_if_unreadable(codegen_cache,
+                                                                          monkeypatch):
+    """vector_flags() compiles two test kernels once per machine and compiler, not once per
+    process: a run that loads its model from the cache does not pay for them."""
+    from ltdmodel.codegen import kernels
+
+    monkeypatch.setattr(kernels, "_PROBED", {})
+    flags = kernels.vector_flags()
+    (record,) = codegen_cache.glob("probe_*.json")
+    monkeypatch.setattr(kernels, "_PROBED", {})  # a new process
+
+    def no_compiler(*args, **kw):
+        raise AssertionError("the probe ran again")
+
+    monkeypatch.setattr(kernels.subprocess, "run", no_compiler)
+    assert kernels.vector_flags() == flags
+    monkeypatch.undo()
+    monkeypatch.setenv("LTDMODEL_CACHE", str(codegen_cache))
+    monkeypatch.setattr(kernels, "_PROBED", {})
+    record.write_text("{not json")
+    assert kernels.vector_flags() == flags  # probed again and kept
+    assert [list(v) for v in flags] == json.loads(record.read_text())
