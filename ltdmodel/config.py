@@ -100,6 +100,9 @@ CHUNK = 20_000
 MODEL_CACHE = True
 #: the folder of those files, inside :func:`cache_dir`
 MODEL_CACHE_FOLDER = "models"
+#: entries kept (the most recently used): each is ~17 MB at 212 vehicles, and every edit
+#: of a source file makes a new one
+MODEL_CACHE_ENTRIES = 12
 #: the files of the source tree hashed into the model cache's key, by suffix: the code,
 #: the catalogue, the consists and routes
 MODEL_CACHE_SOURCES = (".py", ".toml", ".csv", ".json")

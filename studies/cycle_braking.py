@@ -19,11 +19,13 @@ The paper gives neither the grade nor the speed nor the locomotive effort; assum
   tension positive.
 """
 
+import ltdmodel.studies
 import numpy as np
 from ltdmodel.components.data.consist import load_consist
 from ltdmodel.components.draft_gears.friction_gear import TABLES
 from ltdmodel.components.train.energy import balance_error, energy_MJ
 from ltdmodel.components.train.outputs import brake_timing
+from ltdmodel.components.train.record import built
 from ltdmodel.components.train.spec import PARAMETERS
 from ltdmodel.components.train.train import Train
 from ltdmodel.components.vehicles.track import Track
@@ -66,9 +68,11 @@ def add_arguments(p):
 
 
 def run(args):
-    train = build(args.gear, getattr(args, "tables", "softplus"),
-                  getattr(args, "brake", "calibrated"))
-    model = ltd.compile(train)
+    options = (args.gear, getattr(args, "tables", "softplus"),
+               getattr(args, "brake", "calibrated"))
+    # the train's record and compiled model, from the model cache on a warm run
+    train, model, _ = built(("cycle-braking", *options), lambda: build(*options),
+                            (ltdmodel.studies,))
     t = np.linspace(0.0, T_END, int(round(T_END / DT)) + 1)  # full-braking's sampling
     res = ltd.simulate(model, t, **TOLERANCES)
     k = train.wagon_number.index(WAGON)  # 0-based vehicle index

@@ -25,11 +25,13 @@ The output grid is 0.1 s (the run is minutes long): coupler-force spikes shorter
 that may be under-sampled (full-braking's 10 ms grid, docs/validation.md).
 """
 
+import ltdmodel.studies
 import numpy as np
 from ltdmodel.components.data.catalogue import brake_data
 from ltdmodel.components.train.brake_commands import BrakeCommand
 from ltdmodel.components.train.energy import balance_error, energy_figure, energy_MJ, energy_report
 from ltdmodel.components.train.outputs import brake_timing
+from ltdmodel.components.train.record import built
 from ltdmodel.components.vehicles.track import Track
 from ltdmodel.studies.rigs import (
     add_brake_model,
@@ -87,9 +89,14 @@ def add_arguments(p):
 
 
 def run(args):
-    train, cmds = build(args)
+    inputs = ("descent-cycle-braking", args.gear, args.wagons, args.speed_kmh, args.grade,
+              args.descent_m, args.reduction_kpa, args.apply_s, args.release_s, args.cycles,
+              getattr(args, "brake", "calibrated"))
+    # the train's record and compiled model, from the model cache on a warm run
+    train, model, _ = built(inputs, lambda: build(args)[0], (ltdmodel.studies,))
+    cmds = schedule(args.cycles, args.apply_s, args.release_s, args.reduction_kpa * 1e3)
     t_end = T_FIRST + args.cycles * (args.apply_s + args.release_s)
-    model, res, compile_time = run_braking(train, t_end=t_end, dt=DT)
+    model, res, compile_time = run_braking(train, t_end=t_end, dt=DT, model=model)
     t = res.t
     brakes = train.brakes
     names = ["veh1.v", "s_head"] + train.coupling_force_names() + [

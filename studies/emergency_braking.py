@@ -18,10 +18,12 @@ Same outputs as ``full-braking`` (definitions there and in docs/validation.md), 
 
 import time
 
+import ltdmodel.studies
 import numpy as np
 from ltdmodel.components.train.brake_commands import BrakeCommand
 from ltdmodel.components.train.energy import balance_error, energy_figure, energy_MJ, energy_report
 from ltdmodel.components.train.outputs import brake_timing
+from ltdmodel.components.train.record import built
 from ltdmodel.studies.rigs import (
     HEADLINE,
     add_brake_model,
@@ -56,10 +58,12 @@ def add_arguments(p):
 
 def _one(args, kind):
     tb = time.perf_counter()
-    train = build(args.gear, args.wagons, args.speed_kmh, kind,
-                  getattr(args, "brake", "calibrated"))
+    options = (args.gear, args.wagons, args.speed_kmh, kind, getattr(args, "brake", "calibrated"))
+    # the train's record and compiled model, from the model cache on a warm run
+    train, model, _ = built(("emergency-braking", *options), lambda: build(*options),
+                            (ltdmodel.studies,))
     build_s = time.perf_counter() - tb
-    model, res, compile_time = run_braking(train, t_end=T_END)
+    model, res, compile_time = run_braking(train, t_end=T_END, model=model)
     a = analyse(train, res, t_cmd=0.0)
     ts = 0.0 + a["braking_time_s"]
     energy = energy_MJ(res, upto=ts if np.isfinite(ts) else None)

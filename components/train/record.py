@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import ltdmodel.components
 
+import ltdmodel as ltd
 from ltdmodel.codegen import library, model_cache
-from ltdmodel.compiler import compile as compile_model
 from ltdmodel.config import codegen_enabled, model_cache_enabled
 
 #: a named part of the train (a brake, a coupling): its name in the model
@@ -40,6 +40,7 @@ class TrainRecord:
     brake_data: BrakeSettings
     brake_commands: tuple  # the BrakeCommand schedule, or ()
     brake_model: str
+    length: float  # m, over the couplers
     description: str  # Train.describe()
 
     @classmethod
@@ -48,7 +49,8 @@ class TrainRecord:
                    tuple(Part(c.name) for c in train.couplings),
                    tuple(Part(b.name) for b in train.brakes),
                    BrakeSettings(train.brake_data.pipe_pressure),
-                   tuple(train.brake_commands or ()), train.brake_model, train.describe())
+                   tuple(train.brake_commands or ()), train.brake_model, train.length,
+                   train.describe())
 
     @property
     def n_vehicles(self):
@@ -75,12 +77,12 @@ def built(inputs, build, packages=()):
     use = model_cache_enabled() and codegen_enabled() and library.compiler_available()
     if use:
         k = model_cache.key(inputs, (ltdmodel.components, *packages))
-        hit = model_cache.load(k, rebuild=lambda: compile_model(build()))
+        hit = model_cache.load(k, rebuild=lambda: ltd.compile(build()))
         if hit is not None:
             model, record = hit
             return record, model, time.perf_counter() - tb
     train = build()
-    model = compile_model(train)
+    model = ltd.compile(train)
     record = TrainRecord.of(train)
     if use:
         f, _ = library.grouped_dae_function(model)

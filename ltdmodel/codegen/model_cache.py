@@ -22,8 +22,9 @@ the caller names (the component library, the studies), of Python's, CasADi's and
 versions, of :data:`FORMAT`, of the kernels' flags on this machine
 (``ltdmodel.codegen.kernels.vector_flags``), and of the caller's ``inputs`` (the build's
 arguments and the bytes of its input files).  Files: ``<key>.pkl`` and ``<key>.sx`` in
-:func:`ltdmodel.config.model_cache_dir`; a file that cannot be read is removed with a
-warning and the build runs again.  ``LTDMODEL_MODEL_CACHE=0`` turns it off.
+:func:`ltdmodel.config.model_cache_dir`, the ``MODEL_CACHE_ENTRIES`` most recently used
+kept; a file that cannot be read is removed with a warning and the build runs again.
+``LTDMODEL_MODEL_CACHE=0`` turns it off.
 """
 
 import hashlib
@@ -43,7 +44,7 @@ from ltdmodel.codegen import library
 from ltdmodel.codegen.kernels import vector_flags
 from ltdmodel.compiler.assemble import VarInfo
 from ltdmodel.compiler.model import Model
-from ltdmodel.config import MODEL_CACHE_SOURCES, model_cache_dir
+from ltdmodel.config import MODEL_CACHE_ENTRIES, MODEL_CACHE_SOURCES, model_cache_dir
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling import constraints
 from ltdmodel.modelling.component import Parameter
@@ -127,6 +128,17 @@ def save(k, model, extra=None, directory=None):
     _write(sx, symbolic)
     _write(pkl, pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))  # last: the marker
     stats["saves"] += 1
+    _evict(pkl.parent)
+
+
+def _evict(folder, keep=None):
+    """Remove all but the ``keep`` (default ``MODEL_CACHE_ENTRIES``) most recently used
+    entries of ``folder`` (a hit touches its entry)."""
+    keep = MODEL_CACHE_ENTRIES if keep is None else keep
+    entries = sorted(folder.glob("*.pkl"), key=lambda p: p.stat().st_mtime_ns, reverse=True)
+    for old in entries[keep:]:
+        for path in (old, old.with_suffix(".sx")):
+            path.unlink(missing_ok=True)
 
 
 def _bad(k, directory, why):
@@ -159,6 +171,7 @@ def load(k, rebuild=None, directory=None):
         return None  # the compiled library was removed: build (and compile) again
     model = _restored(entry, _symbolic(k, sx, directory, rebuild))
     stats["hits"] += 1
+    os.utime(pkl)  # the most recently used: kept longest
     return model, entry["extra"]
 
 

@@ -64,6 +64,7 @@ def test_cycle_braking_tables_option_reaches_every_gear(monkeypatch):
         raise Built
 
     monkeypatch.setattr(ltd, "compile", capture)
+    monkeypatch.setenv("LTDMODEL_MODEL_CACHE", "0")  # the Train itself is the test's
     parser = argparse.ArgumentParser()
     cycle_braking.STUDY.add_arguments(parser)
     for argv, tables in ((["--gear", "lookup", "--tables", "box"], "box"), ([], "softplus")):

@@ -3,6 +3,7 @@ it was saved from, its key follows every source file and input, and a bad file i
 removed with a warning and built again."""
 
 import json
+import time
 import types
 
 import numpy as np
@@ -130,3 +131,16 @@ def test_the_kernels_probe_is_kept_on_disk_and_probed_again_if_unreadable(codege
     record.write_text("{not json")
     assert kernels.vector_flags() == flags  # probed again and kept
     assert [list(v) for v in flags] == json.loads(record.read_text())
+
+
+def test_only_the_most_recently_used_entries_are_kept(saved, monkeypatch):
+    model, k, folder = saved
+    monkeypatch.setattr(model_cache, "MODEL_CACHE_ENTRIES", 2)
+    time.sleep(0.02)
+    model_cache.save("second", model)
+    time.sleep(0.02)
+    assert model_cache.load(k) is not None  # a hit: now the most recent
+    time.sleep(0.02)
+    model_cache.save("third", model)
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        f"{name}.{ext}" for name in (k, "third") for ext in ("pkl", "sx"))

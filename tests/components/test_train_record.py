@@ -68,7 +68,7 @@ def test_a_record_has_no_symbols_to_give():
     """The run path gets a record, not a Train: what needs the train's symbols
     (sensitivities, optimisation, an equilibrium start) cannot take it by mistake."""
     record = TrainRecord("t", ("locomotive", "wagon"), (None, 1), (), (), None, (),
-                         "calibrated", "")
+                         "calibrated", 40.0, "")
     for name in ("P", "equilibrium_start", "walk", "simulate"):
         assert not hasattr(record, name)
     with pytest.raises(AttributeError):
