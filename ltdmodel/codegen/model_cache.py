@@ -199,9 +199,10 @@ def _symbolic(k, sx, directory, rebuild):
 
 def _no_grouping(name):
     def grouped():
-        raise ModelError(f"model '{name}' was loaded from the model cache without its "
-                         "grouping: build it again with LTDMODEL_MODEL_CACHE=0 for other "
-                         "codegen options")
+        raise ModelError(f"model '{name}' was loaded from the model cache, which keeps "
+                         "its compiled simulation library only: for other codegen options "
+                         "or compiled sensitivities, build it from its Train (or run with "
+                         "LTDMODEL_MODEL_CACHE=0)")
     return grouped
 
 

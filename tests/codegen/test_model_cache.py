@@ -144,3 +144,17 @@ def test_only_the_most_recently_used_entries_are_kept(saved, monkeypatch):
     model_cache.save("third", model)
     assert sorted(p.name for p in folder.iterdir()) == sorted(
         f"{name}.{ext}" for name in (k, "third") for ext in ("pkl", "sx"))
+
+
+def test_a_restored_model_names_what_it_cannot_build(saved):
+    """Only the simulation's library is kept: another layout of the compiled code (or a
+    sensitivity library) needs the grouping pass, which needs the Train."""
+    _, k, _ = saved
+    restored, _ = model_cache.load(k)
+    with pytest.raises(ModelError) as err:
+        ltd.simulate(restored, T, codegen={"kernels": False})
+    assert str(err.value) == (
+        "model 'sim' was loaded from the model cache, which keeps its compiled simulation "
+        "library only: for other codegen options or compiled sensitivities, build it from "
+        "its Train (or run with LTDMODEL_MODEL_CACHE=0)")
+    assert ltd.simulate(restored, T, codegen=False).stats["backend"] == "SX VM"
