@@ -86,8 +86,11 @@ def one_build(case, templates, warm):
     t = np.linspace(0.0, 100.0, 10001)
     clock("integrator", lambda: integrator(model, t, **TOLERANCES))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    # of the C phase (cold): gcc on the kernels' object file, which depends only on the
+    # templates (a cache of kernels by template would keep it), the rest being the glue
     return {"phases": times, "total": sum(times.values()), "peak_MB": peak,
-            "backend": why.split(";")[0], "states": model.nx}
+            "backend": why.split(";")[0], "states": model.nx,
+            "C_kernels_s": library.stats["kernel_compile_time"]}
 
 
 def one_cached(case):
@@ -192,6 +195,12 @@ def render(results):
         lines.append(f"* {case}: the train's construction with templates takes "
                      f"{t['phases']['train'] / ref['phases']['train']:.2f} of the plain "
                      f"code's time, the whole warm build {t['total'] / ref['total']:.2f}.")
+        cold = runs["templates cold"]
+        if cold.get("C_kernels_s"):
+            lines.append(f"  Cold: of the C phase's {cold['phases']['C']:.2f} s, gcc on the "
+                         f"kernels {cold['C_kernels_s']:.2f} s (they depend only on the "
+                         f"templates), the MX glue's code generation and gcc the rest; "
+                         f"the grouping pass {cold['phases']['grouping']:.2f} s.")
         if "model cache warm" in runs:
             c, miss = runs["model cache warm"], runs["model cache miss"]
             lines.append(f"  Through the model cache: warm {c['total']:.2f} s "

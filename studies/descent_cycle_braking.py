@@ -93,7 +93,7 @@ def run(args):
               args.descent_m, args.reduction_kpa, args.apply_s, args.release_s, args.cycles,
               getattr(args, "brake", "calibrated"))
     # the train's record and compiled model, from the model cache on a warm run
-    train, model, _ = built(inputs, lambda: build(args)[0], (ltdmodel.studies,))
+    train, model, build_s = built(inputs, lambda: build(args)[0], (ltdmodel.studies,))
     cmds = schedule(args.cycles, args.apply_s, args.release_s, args.reduction_kpa * 1e3)
     t_end = T_FIRST + args.cycles * (args.apply_s + args.release_s)
     model, res, compile_time = run_braking(train, t_end=t_end, dt=DT, model=model)
@@ -154,7 +154,7 @@ def run(args):
         "energy_MJ": energy,
         "energy_balance_error": balance_error(energy),
         "n_vehicles": train.n_vehicles,
-        "compile_time_s": compile_time,
+        "compile_time_s": build_s + compile_time,
         "wall_time_s": res.wall_time,
         "solver_steps": int(res.stats.get("nsteps", 0)),
         **brake_timing(train, res),

@@ -44,6 +44,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -57,7 +58,8 @@ LAYOUT = 12
 SENSITIVITY_LAYOUT = 8
 
 #: counters for tests and benchmarks: compiler invocations, cache hits, failures
-stats = {"compiles": 0, "cache_hits": 0, "failures": 0, "compile_time": 0.0}
+stats = {"compiles": 0, "cache_hits": 0, "failures": 0, "compile_time": 0.0,
+         "kernel_compile_time": 0.0}
 
 _IN = ["t", "x", "z", "p", "u"]
 #: the generated functions whose Jacobian sparsity the library carries
@@ -177,8 +179,6 @@ def _build(key, functions, compiler, flags, directory):
     (external 'dae' Function or None, what happened).  ``functions(tmp)`` returns the
     Functions to generate, object files to link in and the libraries to link
     (``tmp``: a scratch directory for those objects)."""
-    import time
-
     if not compiler_available(compiler):
         stats["failures"] += 1
         return None, f"no C compiler '{compiler}' found"
@@ -294,11 +294,13 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None):
                                   (derivatives,) if derivatives else ())
                    + kernels.chain_source(program, chain_name))
     obj, so = Path(tmp) / "kernels.o", Path(tmp) / "kernels.so"
+    tk = time.perf_counter()
     for cmd in ([compiler, *flags, *vec_flags, "-fPIC", "-c", str(src), "-o", str(obj)],
                 [compiler, "-shared", str(obj), "-o", str(so), *libs]):
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise CompileFailed(_failure(compiler, proc))
+    stats["kernel_compile_time"] += time.perf_counter() - tk  # of compile_time (benchmarks)
     ext = {k: ca.external(name, str(so)) for k, (_, _, name, _) in found.items()}
     chain = ca.external(chain_name, str(so))
     fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)),

@@ -102,6 +102,7 @@ def _write(path, data):
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".")
     with os.fdopen(fd, "wb") as f:
         f.write(data)
+    os.chmod(tmp, 0o644)  # as the libraries beside it (mkstemp makes it private)
     os.replace(tmp, path)
 
 
