@@ -136,8 +136,13 @@ def _evict(folder, keep=None):
     """Remove all but the ``keep`` (default ``MODEL_CACHE_ENTRIES``) most recently used
     entries of ``folder`` (a hit touches its entry)."""
     keep = MODEL_CACHE_ENTRIES if keep is None else keep
-    entries = sorted(folder.glob("*.pkl"), key=lambda p: p.stat().st_mtime_ns, reverse=True)
-    for old in entries[keep:]:
+    used = {}
+    for p in folder.glob("*.pkl"):
+        try:
+            used[p] = p.stat().st_mtime_ns
+        except OSError:  # removed meanwhile by another run
+            pass
+    for old in sorted(used, key=used.get, reverse=True)[keep:]:
         for path in (old, old.with_suffix(".sx")):
             path.unlink(missing_ok=True)
 
