@@ -158,3 +158,17 @@ def test_a_restored_model_names_what_it_cannot_build(saved):
         "library only: for other codegen options or compiled sensitivities, build it from "
         "its Train (or run with LTDMODEL_MODEL_CACHE=0)")
     assert ltd.simulate(restored, T, codegen=False).stats["backend"] == "SX VM"
+
+
+def test_the_switch_is_the_config_default_unless_the_environment_says(monkeypatch):
+    from ltdmodel import config
+
+    monkeypatch.delenv("LTDMODEL_MODEL_CACHE", raising=False)
+    assert config.model_cache_enabled() is True
+    monkeypatch.setattr(config, "MODEL_CACHE", False)
+    assert config.model_cache_enabled() is False
+    monkeypatch.setenv("LTDMODEL_MODEL_CACHE", "1")
+    assert config.model_cache_enabled() is True
+    monkeypatch.setenv("LTDMODEL_MODEL_CACHE", "0")
+    monkeypatch.setattr(config, "MODEL_CACHE", True)
+    assert config.model_cache_enabled() is False
