@@ -10,7 +10,9 @@ Environment variables:
 * ``LTDMODEL_CODEGEN``: "0" forces CasADi's virtual machine instead of compiled C
   (:func:`codegen_enabled`);
 * ``LTDMODEL_CACHE``: the folder of compiled libraries (:func:`cache_dir`; default
-  ``~/.cache/ltdmodel``).
+  ``~/.cache/ltdmodel``);
+* ``LTDMODEL_MODEL_CACHE``: "0" turns the whole-model cache of the run path off
+  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`).
 """
 
 import os
@@ -90,6 +92,21 @@ KERNEL_FLAGS = ("-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
 #: default largest number of SX instructions per generated C function
 CHUNK = 20_000
 
+# ---- the whole-model cache (ltdmodel.codegen.model_cache) ---------------------------------
+#: ``ltd run`` of the simulated studies (and ``ltd simulate``) load a build they made before
+#: (the compiled model and the train's plain data) instead of building it again, keyed by
+#: a hash of the sources, the versions and the build's inputs; ``LTDMODEL_MODEL_CACHE=0``
+#: (or False here) always builds
+MODEL_CACHE = True
+#: the folder of those files, inside :func:`cache_dir`
+MODEL_CACHE_FOLDER = "models"
+#: entries kept (the most recently used): each is ~17 MB at 212 vehicles, and every edit
+#: of a source file makes a new one
+MODEL_CACHE_ENTRIES = 12
+#: the files of the source tree hashed into the model cache's key, by suffix: the code,
+#: the catalogue, the consists and routes
+MODEL_CACHE_SOURCES = (".py", ".toml", ".csv", ".json")
+
 # ---- outputs (ltdmodel.solvers.outputs) --------------------------------------------------
 #: bytes of one chunk of output times when named quantities are computed from a Result's
 #: states by numpy (ltdmodel.solvers.vectorised): the selection's work rows, its
@@ -135,3 +152,14 @@ def codegen_enabled():
 def cache_dir():
     """Directory of the compiled libraries (``$LTDMODEL_CACHE`` or ``~/.cache/ltdmodel``)."""
     return Path(os.environ.get("LTDMODEL_CACHE") or Path.home() / ".cache" / "ltdmodel")
+
+
+def model_cache_enabled():
+    """:data:`MODEL_CACHE`, unless ``LTDMODEL_MODEL_CACHE`` is "0" (off) or "1" (on)."""
+    value = os.environ.get("LTDMODEL_MODEL_CACHE", "")
+    return {"0": False, "1": True}.get(value, MODEL_CACHE)
+
+
+def model_cache_dir():
+    """Directory of the whole-model cache: ``models/`` in :func:`cache_dir`."""
+    return cache_dir() / MODEL_CACHE_FOLDER
