@@ -10,24 +10,31 @@ The steps (docs/optimisation.md, "ltd optimise"):
 
 1. a plain run at the train's own values (the *starting point*: ``objective_start`` and
    the reference of the relative constraints);
-2. a coarse grid of ``grid`` points per variable over the box (plain runs, the true
-   values): IPOPT starts from its best feasible point (or the starting point when that is
-   inside the box and better), since peak forces have several local minima;
+2. a coarse grid of ``grid`` points per variable over the box, or its half fraction
+   (``design="half"``; plain runs, the true values): IPOPT starts from its best feasible
+   point (or the starting point when that is inside the box and better), since peak
+   forces have several local minima;
 3. IPOPT (casadi.nlpsol, limited-memory Hessian, bounds honoured exactly) on values and
    exact gradients from IDAS forward sensitivities (ltdmodel.solvers.sensitivity): the
    max_* outputs as smooth maxima whose sharpness, scale and reference are fixed at the
-   IPOPT start, so the problem keeps one definition through the iterations;
-4. a plain re-simulation of the optimum: ``verified`` when it meets every constraint (true
-   values) and no feasible grid point is better than it by more than
-   :data:`VERIFY_FRACTION` of its objective.
+   IPOPT start, so the problem keeps one definition through the iterations; optionally
+   stopped once an iteration improves the objective by less than ``min_improvement``;
+4. a plain re-simulation of IPOPT's end point; the optimum is the better of it and the
+   best feasible grid point (the best point a plain run verified): ``verified`` when
+   IPOPT did not fail (:data:`IPOPT_ENDED`), the optimum meets every constraint (true
+   values, to :data:`CONSTRAINT_TOL`, IPOPT's own tolerance) and no feasible grid point
+   is better than it by more than :data:`VERIFY_FRACTION` of its objective.
 
 ``evaluations`` counts plain-run equivalents: each plain run is one, each run with
 sensitivities its process CPU time over the mean CPU time of the plain runs (the C
 compilers that build a library run in other processes and are not counted; the one-off
-construction of the sensitivity function in this process is).
+construction of the sensitivity function in this process is; a run that fails counts
+too); ``evaluation_counts`` gives IDAS's mean steps of both kinds beside, a count that
+the machine's load does not move.
 """
 
 import itertools
+import logging
 import re
 import time
 
@@ -53,12 +60,24 @@ MAX_ITER = 12
 #: the optimum is verified when no feasible grid point is better by more than this
 #: fraction of its objective (brake-timing's check: docs/optimisation.md)
 VERIFY_FRACTION = 0.01
-#: relative slack of the constraints in the verifying re-simulation (round-off)
-CONSTRAINT_SLACK = 1e-6
+#: IPOPT's constraint tolerance (its constr_viol_tol, absolute in the constraint's SI
+#: unit) and the verification's: a plain run meets ``OUTPUT<=LIMIT`` when its value is
+#: at most LIMIT + CONSTRAINT_TOL * max(1, |LIMIT|) (docs/optimisation.md)
+CONSTRAINT_TOL = 1e-4
 #: IPOPT options: limited-memory Hessian (no second derivatives), bounds kept exactly
 IPOPT_OPTIONS = {"ipopt.hessian_approximation": "limited-memory", "ipopt.print_level": 0,
                  "print_time": False, "ipopt.tol": 1e-5, "ipopt.acceptable_tol": 1e-4,
+                 "ipopt.constr_viol_tol": CONSTRAINT_TOL,
                  "ipopt.sb": "yes", "ipopt.bound_relax_factor": 0.0}
+#: IPOPT's statuses of a run that ended at a point it stands by (an iteration or time
+#: limit included); any other status is a failure: the optimum is then not verified
+IPOPT_ENDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded",
+               "Search_Direction_Becomes_Too_Small", "Feasible_Point_Found",
+               "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded")
+#: the globalisation's designs (:func:`candidate_points`)
+DESIGNS = ("full", "half")
+
+log = logging.getLogger("ltdmodel")
 
 _CONSTRAINT = re.compile(r"^\s*(\S.*?)\s*(<=|>=)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
                          r"\s*(x?)\s*$")
@@ -82,8 +101,10 @@ class Constraint:
         """The limit in SI: the value, or the factor times the starting point's value."""
         return self.value * start_value if self.relative else self.value
 
-    def met(self, value, limit, slack=0.0):
-        tol = slack * abs(limit)
+    def met(self, value, limit, slack=CONSTRAINT_TOL):
+        """Whether ``value`` meets the limit up to ``slack`` * max(1, |limit|) (by
+        default IPOPT's constraint tolerance; 0: exactly)."""
+        tol = slack * max(1.0, abs(limit))
         return value <= limit + tol if self.op == "<=" else value >= limit - tol
 
 
@@ -120,7 +141,7 @@ class Problem(ca.Callback):
     (or a callable of the parameter values), ``opts``: IDAS options.  Values and exact
     Jacobian come from one IDAS forward-sensitivity run, cached per point because IPOPT
     asks for the value and the Jacobian at the same x; ``account`` (a list) receives the
-    process CPU time of each run."""
+    process CPU time of each run (a failed one too), ``steps`` IDAS's steps."""
 
     def __init__(self, model, t, outputs, names, box, start=None, opts=None, account=None):
         ca.Callback.__init__(self)
@@ -131,6 +152,7 @@ class Problem(ca.Callback):
         self.ng = len(outputs) - 1
         self.cache = {}
         self.calls = 0
+        self.steps = []
         self.construct("objective", {"enable_fd": False})
 
     def get_n_in(self):
@@ -152,10 +174,13 @@ class Problem(ca.Callback):
         if key not in self.cache:
             self.calls += 1
             c0 = time.process_time()
-            s = sensitivities(self.model, self.t, self.outputs, self.names,
-                              values=dict(zip(self.names, key)), initial=self.start,
-                              method="forward", **self.opts)
-            self.account.append(time.process_time() - c0)
+            try:
+                s = sensitivities(self.model, self.t, self.outputs, self.names,
+                                  values=dict(zip(self.names, key)), initial=self.start,
+                                  method="forward", **self.opts)
+            finally:  # a failed run cost what it cost
+                self.account.append(time.process_time() - c0)
+            self.steps.append(int(s.stats.get("nsteps", 0)))
             self.cache = {key: (s.values, s.jacobian)}
         return self.cache[key]
 
@@ -208,10 +233,163 @@ def _gradient_spec(item, run, sharpness):
     return item.spec(run, sharpness)
 
 
+def candidate_points(lo, hi, grid, design="full"):
+    """The globalisation's points: the full grid of ``grid`` points per variable, or with
+    ``design="half"`` and ``grid`` 2 the half fraction of the two-level grid (the last
+    variable's level the product of the others' levels, +-1): 2^(k-1) corners that still
+    hold all four combinations of any two variables' bounds (resolution III), for k >= 3;
+    for fewer variables the full grid."""
+    if design not in DESIGNS:
+        raise ModelError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
+    k = len(lo)
+    if design == "half" and grid != 2:
+        raise ModelError(f"design 'half' is a two-level design: give grid=2, got {grid}")
+    if design == "full" or k < 3:
+        return [np.array(x) for x in itertools.product(*(np.linspace(a, b, grid)
+                                                         for a, b in zip(lo, hi)))]
+    out = []
+    for signs in itertools.product((-1, 1), repeat=k - 1):
+        levels = (*signs, int(np.prod(signs)))
+        out.append(np.array([a if s < 0 else b for s, a, b in zip(levels, lo, hi)]))
+    return out
+
+
+class PlainRuns:
+    """Plain runs of ``model`` on the grid ``t`` (IDAS ``tolerances``; ``start`` the
+    equilibrium start callable or None) with the true values of the outputs ``items``;
+    keeps the process CPU time and IDAS's step count of each run."""
+
+    def __init__(self, model, t, start, tolerances, items):
+        self.model, self.t, self.start = model, t, start
+        self.tolerances, self.items = tolerances, items
+        self.cpu, self.steps = [], []
+
+    def __call__(self, values):
+        initial = self.start(values) if self.start is not None and values else None
+        c0 = time.process_time()
+        try:
+            res = ltd.simulate(self.model, self.t, params=values, initial=initial,
+                               progress=False, **self.tolerances)
+        finally:  # a failed run cost what it cost
+            self.cpu.append(time.process_time() - c0)
+        self.steps.append(int(res.stats.get("nsteps", 0)))
+        return res, {k: o.true_value(res) for k, o in self.items.items()}
+
+
+def _output_items(train, model, minimise, constraints, outputs, t_end):
+    """(output names, {name: output object}): the objective first, then each constrained
+    output once; ``outputs`` {name: object} take the place of built-in ones."""
+    extra = dict(outputs or {})
+    names = list(dict.fromkeys([minimise] + [c.output for c in constraints]))
+    known = [o for o in names if o not in extra]
+    specs = output_specs(train, model, known, t_end) if known else []
+    return names, {**dict(zip(known, specs)), **extra}
+
+
+def _constraint_bounds(outputs, constraints, limits):
+    """lbg, ubg of IPOPT's g: one row per constrained output (``outputs[1:]``), its
+    constraints intersected."""
+    g_lo, g_hi = [], []
+    for o in outputs[1:]:
+        a, b = -np.inf, np.inf
+        for c in constraints:
+            if c.output == o:
+                if c.op == "<=":
+                    b = min(b, limits[c.text])
+                else:
+                    a = max(a, limits[c.text])
+        g_lo.append(a)
+        g_hi.append(b)
+    return g_lo, g_hi
+
+
+class StopWhenFlat(ca.Callback):
+    """IPOPT's iteration callback: stop (status User_Requested_Stop) after an iteration
+    that lowered the objective by less than ``fraction`` of its value, at a point whose
+    constraints hold to IPOPT's :data:`CONSTRAINT_TOL`."""
+
+    def __init__(self, nx, ng, lbg, ubg, fraction):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.fraction = nx, ng, fraction
+        self.lbg, self.ubg = np.asarray(lbg, dtype=float), np.asarray(ubg, dtype=float)
+        self.history, self.stopped = [], False
+        self.construct("stop_when_flat", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        size = {"x": self.nx, "f": 1, "g": self.ng, "lam_x": self.nx, "lam_g": self.ng,
+                "lam_p": 0}[n]
+        return ca.Sparsity.dense(size, 1)
+
+    def eval(self, args):
+        f = float(args[1])
+        g = np.asarray(args[2], dtype=float).ravel()
+        violation = float(np.max(np.concatenate([[0.0], g - self.ubg, self.lbg - g])))
+        flat = (len(self.history) > 0 and self.history[-1] - f < self.fraction * abs(f)
+                and violation <= CONSTRAINT_TOL)
+        self.history.append(f)
+        self.stopped = self.stopped or flat
+        return [ca.DM(1.0 if flat else 0.0)]
+
+
+def _ipopt(model, t, specs, names, box, start, gradient_tolerances, x_start, scale,
+           constraints, outputs, limits, max_iter, min_improvement):
+    """IPOPT from ``x_start`` on the gradient runs: (end point, solver stats, the CPU time
+    and IDAS steps of each gradient run, whether :class:`StopWhenFlat` stopped it)."""
+    cpu_grad = []
+    f = Problem(model, t[[0, -1]], specs, names, box, start,
+                {**TOLERANCES, **(gradient_tolerances or {})}, cpu_grad)
+    x = ca.MX.sym("x", len(names))
+    out = f(x)
+    # the objective scaled in the expression, as brake-timing's verified run had it (the
+    # gradient runs at loose tolerances amplify a round-off difference of IPOPT's steps)
+    nlp = {"x": x, "f": (out[0] if constraints else out) / scale}
+    bounds = {}
+    if constraints:
+        nlp["g"] = out[1]
+        g_lo, g_hi = _constraint_bounds(outputs, constraints, limits)
+        bounds = {"lbg": g_lo, "ubg": g_hi}
+    options = {**IPOPT_OPTIONS, "ipopt.max_iter": int(max_iter)}
+    stop = None
+    if min_improvement is not None:
+        stop = StopWhenFlat(len(names), len(outputs) - 1, bounds.get("lbg", []),
+                            bounds.get("ubg", []), float(min_improvement))
+        options["iteration_callback"] = stop
+    solver = ca.nlpsol("ipopt", "ipopt", nlp, options)
+    sol = solver(x0=list(x_start), lbx=box[0], ubx=box[1], **bounds)
+    x_end = np.clip(np.asarray(sol["x"], dtype=float).ravel(), box[0], box[1])
+    return x_end, solver.stats(), cpu_grad, f.steps, bool(stop is not None and stop.stopped)
+
+
+def _counts(plain, cpu_grad, steps_grad):
+    """``evaluations`` (plain-run equivalents) and ``evaluation_counts``: each plain run
+    one, each gradient run its process CPU time over the plain runs' mean; IDAS's steps
+    beside, a count that the machine's load does not move."""
+    mean_plain = float(np.mean(plain.cpu))
+    return float(len(plain.cpu) + sum(cpu_grad) / mean_plain), {
+        "plain_runs": len(plain.cpu), "gradient_runs": len(cpu_grad),
+        "gradient_run_cost": (float(np.mean(cpu_grad)) / mean_plain if cpu_grad else 0.0),
+        "plain_run_cpu_s": mean_plain,
+        "plain_run_steps": float(np.mean(plain.steps)) if plain.steps else 0.0,
+        "gradient_run_steps": float(np.mean(steps_grad)) if steps_grad else 0.0}
+
+
 def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
              max_iter=MAX_ITER, sharpness=SHARPNESS, tolerances=None,
              gradient_tolerances=None, model=None, keep_results=False, points=None,
-             outputs=None):
+             outputs=None, design="full", min_improvement=None):
     """Minimise the output ``minimise`` of ``train``'s run over ``t_end`` s by the
     parameters of ``vary`` ({name or pattern: (low, high)}, SI) subject to ``subject_to``
     (strings, see :class:`Constraint`), as a JSON-able dict: ``optimum`` {parameter:
@@ -220,62 +398,58 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
     ``limits`` {constraint: limit in SI}, ``verified`` and ``verification``,
     ``evaluations`` (plain-run equivalents) and ``evaluation_counts``, ``start``
     {parameter: IPOPT's start}, ``ipopt`` (iterations, status), ``grid`` (its points'
-    values).  ``tolerances``: the plain runs' IDAS options; ``gradient_tolerances``: the
+    values), ``warnings``.  The optimum is the best point that a plain run verified:
+    IPOPT's end point, or the best feasible grid point when that is better (a warning
+    says so).  ``tolerances``: the plain runs' IDAS options; ``gradient_tolerances``: the
     sensitivity runs' (each on top of components.train.sensitivity.TOLERANCES);
     ``dt``: output interval of the plain runs (s), on which true maxima are read;
     ``model``: the train's compiled model, if at hand; ``keep_results``: add ``results``
     {"baseline", "optimum"}: the Results of those plain runs (not JSON); ``points``: the
     candidate starts [[value per variable], ...] instead of the grid (many variables:
     components.train.handling); ``outputs``: {name: output object} of outputs that
-    ``ltd sensitivity`` does not define (``true_value(res)``, ``spec(res, sharpness)``)."""
+    ``ltd sensitivity`` does not define (``true_value(res)``, ``spec(res, sharpness)``);
+    ``design``: "full" grid or its "half" fraction (:func:`candidate_points`);
+    ``min_improvement``: stop IPOPT after an iteration that improves the objective by
+    less than this fraction (:class:`StopWhenFlat`; None: IPOPT's own criteria)."""
     if not t_end > 0:
         raise ModelError(f"t_end must be positive, got {t_end}")
     grid = int(grid)
     if grid < 2:
         raise ModelError(f"grid must be at least 2 points per variable, got {grid}")
+    if min_improvement is not None and not min_improvement > 0:
+        raise ModelError(f"min_improvement must be positive, got {min_improvement}")
     model = model or ltd.compile(train)
     constraints = [c if isinstance(c, Constraint) else Constraint(c) for c in subject_to]
     vars_ = decision_variables(train, model, vary)
     names = [n for n, _, _ in vars_]
     lo = np.array([v[1] for v in vars_])
     hi = np.array([v[2] for v in vars_])
-    if points is None and grid ** len(names) > MAX_GRID_POINTS:
-        raise ModelError(f"a grid of {grid} points for each of {len(names)} variables is "
-                         f"{grid ** len(names)} runs, more than {MAX_GRID_POINTS}: give "
-                         "fewer points (--grid) or fewer variables")
+    explicit = points
+    if points is None:
+        points = candidate_points(lo, hi, grid, design)
+        if len(points) > MAX_GRID_POINTS:
+            raise ModelError(f"a grid of {grid} points for each of {len(names)} variables "
+                             f"is {len(points)} runs, more than {MAX_GRID_POINTS}: give "
+                             "fewer points (--grid) or fewer variables")
+    else:
+        points = [np.clip(np.asarray(x, dtype=float), lo, hi) for x in points]
     if minimise in [c.output for c in constraints]:
         raise ModelError(f"output '{minimise}' is both the objective and constrained: "
                          "constrain another output")
-    extra = dict(outputs or {})
-    outputs = list(dict.fromkeys([minimise] + [c.output for c in constraints]))
-    known = [o for o in outputs if o not in extra]
-    items = {**dict(zip(known, output_specs(train, model, known, t_end))), **extra}
+    outputs, items = _output_items(train, model, minimise, constraints, outputs, t_end)
     t = np.linspace(0.0, t_end, max(int(round(t_end / dt)), 1) + 1)
     start = train.equilibrium_start if train.equilibrium is not None else None
-    tolerances = {**TOLERANCES, **(tolerances or {})}
-    cpu_plain = []
-
-    def plain(values):
-        initial = start(values) if start is not None and values else None
-        c0 = time.process_time()
-        res = ltd.simulate(model, t, params=values, initial=initial, progress=False,
-                           **tolerances)
-        cpu_plain.append(time.process_time() - c0)
-        return res, {k: o.true_value(res) for k, o in items.items()}
+    plain = PlainRuns(model, t, start, {**TOLERANCES, **(tolerances or {})}, items)
 
     def feasible(y, slack=0.0):
         return all(c.met(y[c.output], limits[c.text], slack) for c in constraints)
 
+    # 1. the starting point: objective_start and the reference of relative constraints
     p0 = model.parameter_vector()
     x_base = np.array([float(p0[model.parameter_index(n)]) for n in names])
     res_base, y_base = plain({})
     limits = {c.text: c.limit(y_base[c.output]) for c in constraints}
-    explicit = points
-    if points is None:
-        points = [np.array(x) for x in itertools.product(*(np.linspace(a, b, grid)
-                                                           for a, b in zip(lo, hi)))]
-    else:
-        points = [np.clip(np.asarray(x, dtype=float), lo, hi) for x in points]
+    # 2. the globalisation: IPOPT starts from the best feasible candidate
     runs = [(x, plain(dict(zip(names, x)))) for x in points]
     if np.all((x_base >= lo) & (x_base <= hi)):
         runs.append((x_base, (res_base, y_base)))
@@ -288,65 +462,64 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
                          "widen the bounds")
     best, i_best = min(ok)
     x_start, (res_start, _) = runs[i_best]
+    # 3. IPOPT on the smooth outputs, their definition fixed at its start
     specs = [_gradient_spec(items[o], res_start, sharpness) for o in outputs]
-    scale = abs(best) if best else 1.0
-    lbx, ubx = model.parameter_bounds(names, dict(zip(names, x_start)), within=(lo, hi))
-    cpu_grad = []
-    f = Problem(model, t[[0, -1]], specs, names, (lbx, ubx), start,
-                {**TOLERANCES, **(gradient_tolerances or {})}, cpu_grad)
-    x = ca.MX.sym("x", len(names))
-    out = f(x)
-    # the objective scaled in the expression, as brake-timing's verified run had it (the
-    # gradient runs at loose tolerances amplify a round-off difference of IPOPT's steps)
-    nlp = {"x": x, "f": (out[0] if constraints else out) / scale}
-    bounds = {}
-    if constraints:
-        nlp["g"] = out[1]
-        g_lo, g_hi = [], []
-        for o in outputs[1:]:  # one row per output; its constraints intersected
-            a, b = -np.inf, np.inf
-            for c in constraints:
-                if c.output == o:
-                    if c.op == "<=":
-                        b = min(b, limits[c.text])
-                    else:
-                        a = max(a, limits[c.text])
-            g_lo.append(a)
-            g_hi.append(b)
-        bounds = {"lbg": g_lo, "ubg": g_hi}
-    solver = ca.nlpsol("ipopt", "ipopt", nlp, {**IPOPT_OPTIONS,
-                                               "ipopt.max_iter": int(max_iter)})
-    sol = solver(x0=list(x_start), lbx=lbx, ubx=ubx, **bounds)
-    x_opt = np.clip(np.asarray(sol["x"], dtype=float).ravel(), lbx, ubx)
-    res_opt, y_opt = plain(dict(zip(names, x_opt)))
-    grid_ok = [v for v, _ in ok]
-    met = feasible(y_opt, CONSTRAINT_SLACK)
-    not_worse = min(grid_ok) >= y_opt[minimise] - VERIFY_FRACTION * abs(y_opt[minimise])
-    mean_plain = float(np.mean(cpu_plain))
-    stats = solver.stats()
+    box = model.parameter_bounds(names, dict(zip(names, x_start)), within=(lo, hi))
+    x_end, stats, cpu_grad, steps_grad, flat = _ipopt(
+        model, t, specs, names, box, start, gradient_tolerances, x_start,
+        abs(best) if best else 1.0, constraints, outputs, limits, max_iter,
+        min_improvement)
+    # 4. verification by a plain run, and the best verified point returned
+    if np.array_equal(x_end, x_start):  # IPOPT did not move: its start's run is the check
+        res_end, y_end = res_start, runs[i_best][1][1]
+    else:
+        res_end, y_end = plain(dict(zip(names, x_end)))
+    end_met = feasible(y_end, CONSTRAINT_TOL)
+    status = stats["return_status"]
+    failed = status not in IPOPT_ENDED and not (flat and status == "User_Requested_Stop")
+    warnings = []
+    if failed:
+        warnings.append(f"IPOPT failed ({status}): the optimum is not verified; the best "
+                        "point that a plain run verified is reported")
+    use_end = end_met and y_end[minimise] <= best
+    if use_end:
+        x_opt, res_opt, y_opt = x_end, res_end, y_end
+    else:
+        x_opt, res_opt, y_opt = x_start, res_start, runs[i_best][1][1]
+        why = ("does not meet the constraints" if not end_met
+               else f"is worse ({y_end[minimise]:.6g} against {best:.6g})")
+        warnings.append(f"IPOPT's end point {why}: the best feasible starting candidate, "
+                        "IPOPT's start, is reported")
+    for w in warnings:
+        log.warning("ltd optimise: %s", w)
+    met = feasible(y_opt, CONSTRAINT_TOL)
+    not_worse = best >= y_opt[minimise] - VERIFY_FRACTION * abs(y_opt[minimise])
+    evaluations, counts = _counts(plain, cpu_grad, steps_grad)
     out = {
         "optimum": {n: float(v) for n, v in zip(names, x_opt)},
         "objective_start": float(y_base[minimise]),
         "objective": float(y_opt[minimise]),
         "constraints": {c.text: float(y_opt[c.output]) for c in constraints},
         "limits": {c.text: float(limits[c.text]) for c in constraints},
-        "verified": bool(met and not_worse),
+        "verified": bool(met and not_worse and not failed),
         "verification": {"constraints_met": bool(met), "best_feasible_grid": float(best),
                          "not_worse_than_grid": bool(not_worse),
-                         "fraction": VERIFY_FRACTION},
-        "evaluations": float(len(cpu_plain) + sum(cpu_grad) / mean_plain),
-        "evaluation_counts": {"plain_runs": len(cpu_plain), "gradient_runs": len(cpu_grad),
-                              "gradient_run_cost": (float(np.mean(cpu_grad)) / mean_plain
-                                                    if cpu_grad else 0.0),
-                              "plain_run_cpu_s": mean_plain},
+                         "fraction": VERIFY_FRACTION, "constraint_tolerance": CONSTRAINT_TOL,
+                         "ipopt_end": {"point": {n: float(v) for n, v in zip(names, x_end)},
+                                       "objective": float(y_end[minimise]),
+                                       "constraints_met": bool(end_met)},
+                         "optimum_is": "ipopt_end" if use_end else "grid"},
+        "evaluations": evaluations, "evaluation_counts": counts,
         "minimise": minimise, "start": {n: float(v) for n, v in zip(names, x_start)},
         "baseline": {n: float(v) for n, v in zip(names, x_base)},
         "bounds": {n: [float(a), float(b)] for n, a, b in vars_},
-        "ipopt": {"iterations": int(stats["iter_count"]), "status": stats["return_status"]},
+        "ipopt": {"iterations": int(stats["iter_count"]), "status": status,
+                  "failed": bool(failed), "stopped_flat": flat},
         "grid": [{"point": {n: float(v) for n, v in zip(names, x)},
                   "outputs": {k: float(v) for k, v in y.items()}}
                  for x, (_, y) in runs[:len(points)]],
-        "t_end_s": float(t_end), "sharpness": float(sharpness),
+        "design": design if explicit is None else "points",
+        "t_end_s": float(t_end), "sharpness": float(sharpness), "warnings": warnings,
     }
     if keep_results:
         out["results"] = {"baseline": res_base, "optimum": res_opt}
