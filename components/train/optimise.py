@@ -34,7 +34,6 @@ the machine's load does not move.
 """
 
 import itertools
-import logging
 import re
 import time
 
@@ -76,8 +75,6 @@ IPOPT_ENDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Maximum_Iterati
                "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded")
 #: the globalisation's designs (:func:`candidate_points`)
 DESIGNS = ("full", "half")
-
-log = logging.getLogger("ltdmodel")
 
 _CONSTRAINT = re.compile(r"^\s*(\S.*?)\s*(<=|>=)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
                          r"\s*(x?)\s*$")
@@ -490,8 +487,6 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
                else f"is worse ({y_end[minimise]:.6g} against {best:.6g})")
         warnings.append(f"IPOPT's end point {why}: the best feasible starting candidate, "
                         "IPOPT's start, is reported")
-    for w in warnings:
-        log.warning("ltd optimise: %s", w)
     met = feasible(y_opt, CONSTRAINT_TOL)
     not_worse = best >= y_opt[minimise] - VERIFY_FRACTION * abs(y_opt[minimise])
     evaluations, counts = _counts(plain, cpu_grad, steps_grad)

@@ -11,6 +11,7 @@ import json
 import sys
 
 from ltdmodel.cli import registry
+from ltdmodel.cli.consist_args import add_consist_arguments
 from ltdmodel.cli.study import integer, number
 from ltdmodel.errors import ModelError, SimulationError
 
@@ -26,20 +27,24 @@ def add_optimise_parser(sub):
         "(distance<=1.05x: relative to the starting point; final_speed<=0.1: SI), by "
         "IPOPT with exact gradients from a coarse grid's best point, verified by a plain "
         "re-simulation (docs/optimisation.md).")
-    p.add_argument("consist", help="consist TOML file (components/data/consist.py)")
+    add_consist_arguments(p, "true maxima are read on this grid")
     p.add_argument("--vary", action="append", required=True, metavar="P=LOW:HIGH",
                    help="a decision variable and its bounds in SI (repeat for several)")
     p.add_argument("--minimise", required=True, metavar="OUTPUT", help="the objective")
     p.add_argument("--subject-to", action="append", default=[], metavar="CONSTRAINT",
                    help="OUTPUT<=VALUE, OUTPUT>=VALUE, or OUTPUT<=FACTORx relative to the "
                    "starting point (repeatable)")
-    p.add_argument("--t-end", type=number(above=0), default=30.0,
-                   help="end time (s, default 30)")
-    p.add_argument("--dt", type=number(above=0), default=0.01,
-                   help="output interval of the plain runs (s, default 0.01): true maxima "
-                   "are read on this grid")
     p.add_argument("--grid", type=integer(2), default=None,
                    help="points per variable of the globalising grid (default 3)")
+    p.add_argument("--design", choices=("full", "half"), default=None,
+                   help="the grid in full (default) or, with --grid 2 and three or more "
+                   "variables, its half fraction: 2^(k-1) corners holding every pair of "
+                   "bounds")
+    p.add_argument("--min-improvement", type=number(above=0, at_most=1), default=None,
+                   metavar="FRACTION",
+                   help="stop IPOPT after an iteration that lowers the objective by less "
+                   "than this fraction of it (e.g. 0.01, the verification's; default: "
+                   "IPOPT's own criteria)")
     p.add_argument("--max-iter", type=integer(1), default=None,
                    help="IPOPT iteration limit (default 12)")
     p.add_argument("--sharpness", type=number(above=0), default=None,
@@ -47,10 +52,6 @@ def add_optimise_parser(sub):
     p.add_argument("--gradient-reltol", type=number(above=0, at_most=0.01), default=None,
                    help="IDAS reltol of the runs with gradients (abstol 1/100 of it; "
                    "default: the plain runs' 1e-6 / 1e-8)")
-    p.add_argument("--route", help="route TOML file; overrides the consist's route")
-    p.add_argument("--catalogue", help="catalogue folder overlaid on the built-in one")
-    p.add_argument("--start", choices=("equilibrium", "slack"), default=None,
-                   help="initial couplers: static equilibrium (default) or mid-slack")
     p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     return p
 
@@ -77,6 +78,8 @@ def check_optimise_arguments(p, args):
     message = output_grid_error(args.t_end, args.dt)
     if message:
         p.error(message)
+    if args.design == "half" and args.grid != 2:
+        p.error("argument --design: half is a two-level design: give --grid 2")
     vary = {}
     for text in args.vary:
         parsed = parse_vary(text)
@@ -96,7 +99,8 @@ def check_optimise_arguments(p, args):
 
 def run_optimise(args):
     lib = registry.train_optimise()
-    options = {k: getattr(args, k) for k in ("grid", "max_iter", "sharpness")
+    options = {k: getattr(args, k) for k in ("grid", "max_iter", "sharpness", "design",
+                                             "min_improvement")
                if getattr(args, k) is not None}
     if args.gradient_reltol is not None:
         options["gradient_tolerances"] = {"reltol": args.gradient_reltol,
@@ -110,6 +114,8 @@ def run_optimise(args):
         print(f"ltd optimise: error: {err}", file=sys.stderr)
         return 2
     result["consist"] = str(args.consist)
+    for w in result["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
     if args.json:
         print(json.dumps(result, indent=2, allow_nan=False))
     else:

@@ -10,6 +10,7 @@ import json
 import sys
 
 from ltdmodel.cli import registry
+from ltdmodel.cli.consist_args import add_consist_arguments
 from ltdmodel.cli.study import number
 from ltdmodel.errors import ModelError, SimulationError
 
@@ -23,16 +24,11 @@ def add_sensitivity_parser(sub):
         "variable's final value) w.r.t. parameters by name or pattern (h1, cpl*.k, C80.mass, "
         "brake.commands[1].time), through IDAS, with a central-difference check of the "
         "three largest (docs/optimisation.md).")
-    p.add_argument("consist", help="consist TOML file (components/data/consist.py)")
+    add_consist_arguments(p, "the true maxima are read on this grid")
     p.add_argument("--output", action="append", required=True, metavar="NAME",
                    help="an output (repeat for several)")
     p.add_argument("--params", action="append", required=True, metavar="P[,P...]",
                    help="parameters: names or patterns, comma-separated (repeatable)")
-    p.add_argument("--t-end", type=number(above=0), default=30.0,
-                   help="end time (s, default 30)")
-    p.add_argument("--dt", type=number(above=0), default=0.01,
-                   help="output interval of the plain runs (s, default 0.01): the true "
-                   "maxima are read on this grid")
     p.add_argument("--method", choices=("auto", "forward", "adjoint"), default="auto",
                    help="forward (one sensitivity system per parameter), adjoint (one "
                    "backward run per output) or auto (forward when there are no more "
@@ -48,10 +44,6 @@ def add_sensitivity_parser(sub):
                    "(default 200)")
     p.add_argument("--fd-step", type=number(above=0, at_most=0.5), default=None,
                    help="relative step of the central-difference check (default 0.01)")
-    p.add_argument("--route", help="route TOML file; overrides the consist's route")
-    p.add_argument("--catalogue", help="catalogue folder overlaid on the built-in one")
-    p.add_argument("--start", choices=("equilibrium", "slack"), default=None,
-                   help="initial couplers: static equilibrium (default) or mid-slack")
     p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     return p
 

@@ -60,6 +60,8 @@ def test_the_json_holds_the_analytic_optimum(consist, capsys):
     (["--vary", "veh2.davis_a=a:4"],
      "argument --vary: bounds of 'veh2.davis_a' must be numbers, got 'a:4'"),
     (["--vary", "h1=0.1:0.3", "--vary", "h1=0.2:0.3"], "argument --vary: h1 is given twice"),
+    (["--vary", "h1=0.1:0.3", "--design", "half", "--grid", "3"],
+     "argument --design: half is a two-level design: give --grid 2"),
     (["--vary", "h1=0.1:0.3", "--subject-to", "distance<1.05x"],
      "argument --subject-to: constraint 'distance<1.05x' cannot be read: write "
      "OUTPUT<=VALUE, OUTPUT>=VALUE or OUTPUT<=FACTORx (relative to the starting point), "
