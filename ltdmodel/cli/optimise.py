@@ -52,6 +52,10 @@ def add_optimise_parser(sub):
     p.add_argument("--gradient-reltol", type=number(above=0, at_most=0.01), default=None,
                    help="IDAS reltol of the runs with gradients (abstol 1/100 of it; "
                    "default: the plain runs' 1e-6 / 1e-8)")
+    p.add_argument("--sensitivity-abstol", type=number(above=0, at_most=1), default=None,
+                   help="IDAS abstol of the forward directions (d state / d ln p, scaled "
+                   "states) in the runs with gradients (default: the states' abstol); "
+                   "looser takes fewer steps (docs/optimisation.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     return p
 
@@ -102,9 +106,13 @@ def run_optimise(args):
     options = {k: getattr(args, k) for k in ("grid", "max_iter", "sharpness", "design",
                                              "min_improvement")
                if getattr(args, k) is not None}
+    grad = {}
     if args.gradient_reltol is not None:
-        options["gradient_tolerances"] = {"reltol": args.gradient_reltol,
-                                          "abstol": args.gradient_reltol / 100}
+        grad = {"reltol": args.gradient_reltol, "abstol": args.gradient_reltol / 100}
+    if args.sensitivity_abstol is not None:
+        grad["fsens_abstol"] = args.sensitivity_abstol
+    if grad:
+        options["gradient_tolerances"] = grad
     try:
         train = registry.consist_runner().consist_train(
             args.consist, route=args.route, catalogue=args.catalogue, start=args.start)

@@ -542,6 +542,10 @@ def _build(model, specs, idx, method, t0, tf, opts, codegen=None):
         # IDAS's second-order correction of the augmented Newton matrix needs second
         # derivatives, which the compiled library does not carry
         extra["second_order_correction"] = False
+    opts = dict(opts)
+    fsens_abstol = opts.pop("fsens_abstol", None)
+    if method == "forward" and fsens_abstol is not None:
+        extra["abstolv"] = _direction_tolerances(model, nsel, opts, fsens_abstol)
     plan.F = ca.integrator(f"{model.name}_sens", "idas", oracle, float(t0), [float(tf)],
                            dict(opts, **extra))
     plan.F0 = None
@@ -559,6 +563,18 @@ def _build(model, specs, idx, method, t0, tf, opts, codegen=None):
             plan.F0 = ca.integrator(f"{model.name}_sens0", "idas", oracle, float(t0),
                                     [float(tf)], opts)
     return plan
+
+
+def _direction_tolerances(model, nsel, opts, fsens_abstol):
+    """IDAS's absolute tolerances of the augmented forward DAE, ``[x, dx/dp_1, ...]`` then
+    ``[z, dz/dp_1, ...]``: the DAE's own for its states, ``fsens_abstol`` for the
+    directions (d (x / nominal) / d ln p, of the order of the scaled states).  CasADi 3.8
+    integrates the directions as ordinary states, so its own ``fsens_err_con`` and
+    ``sensitivity_method`` change nothing (docs/optimisation.md, measured)."""
+    n = model.nx + model.nz
+    own = np.broadcast_to(np.asarray(opts.get("abstolv", opts["abstol"]), dtype=float), n)
+    return tuple(np.concatenate([own[:model.nx], np.full(nsel * model.nx, fsens_abstol),
+                                 own[model.nx:], np.full(nsel * model.nz, fsens_abstol)]))
 
 
 def _cols(value, rows, cols):
@@ -720,7 +736,9 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     parameters than outputs).  ``normalised``: return d ln y / d ln p.
     ``options`` go to IDAS (:data:`ltdmodel.solvers.simulate.DEFAULTS` and
     :data:`SENSITIVITY_DEFAULTS`), e.g. ``reltol``, ``steps_per_checkpoint``,
-    ``interpolation_type``.  ``codegen``: as for :func:`ltdmodel.solvers.simulate.simulate`;
+    ``interpolation_type``; ``fsens_abstol``: the absolute tolerance of the forward
+    directions (default: the states' ``abstol``).  ``codegen``: as for
+    :func:`ltdmodel.solvers.simulate.simulate`;
     by default the sensitivity DAE is compiled (the simulation's kernels and
     CasADi-generated derivatives), the virtual machine the fallback, and
     ``stats["backend"]`` says which ran.  The adjoint uses the forward run's tolerances; on a
@@ -744,7 +762,11 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     if any(isinstance(o, Maximum) for o in specs):
         return _with_maxima(model, t, specs, params, method, normalised, reference,
                             dict(values=values, initial=initial, codegen=codegen, **options))
+    options = dict(options)
+    fsens_abstol = options.pop("fsens_abstol", None)  # not an option of simulate()
     opts = solver_options(model, dict(SENSITIVITY_DEFAULTS, **options))
+    if fsens_abstol is not None:
+        opts["fsens_abstol"] = float(fsens_abstol)
     t0, tf = float(t[0]), float(t[-1])
     def planned(opts):
         key = ("sensitivities", tuple(o._key(model) for o in specs), tuple(idx), method, t0,

@@ -34,14 +34,15 @@ def run(capsys, *argv):
     return status, out.out, out.err
 
 
-def test_the_json_holds_the_analytic_optimum(consist, capsys):
+@pytest.mark.parametrize("extra", [[], ["--sensitivity-abstol", "1e-4"]])
+def test_the_json_holds_the_analytic_optimum(consist, capsys, extra):
     """The rear wagon's Davis constant a2 in [0, 4] N/kN, the front's at the catalogue's
     0.92: the work of the resistances is the more negative the larger a2, and the
     coupler carries m g (a2 - a1) / 2000 (the speed terms cancel between equal wagons),
     so with that force at most m g / 2000 the optimum is a2 = a1 + 1 = 1.92."""
     status, out, _ = run(capsys, consist, "--vary", "veh2.davis_a=0:4", "--minimise",
                          "energy.resistance_grade", "--subject-to", f"cpl1.f<={LIMIT}",
-                         "--t-end", 40, "--dt", 0.05, "--grid", 2, "--json")
+                         "--t-end", 40, "--dt", 0.05, "--grid", 2, "--json", *extra)
     assert status == 0
     r = json.loads(out)
     assert {"optimum", "objective_start", "objective", "constraints", "verified",
