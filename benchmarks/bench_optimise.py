@@ -4,11 +4,17 @@ commands (50 kPa at 200 s, deepened to 80 kPa at 215 s), the decision variables 
 command times and the remote's radio lag; minimise the largest buff force of the braking
 (200-250 s) with at most 1 % more distance than the consist as written.  Target: at most
 30 plain-run equivalents (``evaluations``, docs/optimisation.md) and a verified optimum.
-Output in benchmarks/results/bench_optimise.{txt,json}.
+The run uses the levers of docs/optimisation.md ("The target on the sample consist"): the
+half fraction of the 2 x 2 x 2 grid, IPOPT stopped once an iteration improves the
+objective by less than the verification's 1 %, its trial points by value runs, no IPOPT
+scaling, and gradient runs at the plain runs' tolerances with the directions' abstol
+1e-4.  Output in benchmarks/results/bench_optimise.{txt,json}.
 
-    PYTHONPATH=. python benchmarks/bench_optimise.py [--max-iter N]
+    PYTHONPATH=. python benchmarks/bench_optimise.py [--max-iter N] [--variant V]
 
-(--max-iter other than 5 writes bench_optimise_max_iter_N.{txt,json}.)
+(--max-iter other than 5 writes bench_optimise[_V]_max_iter_N.{txt,json}; --variant
+full_grid is the command line of the first run, without the levers, half_stop the second,
+with the first two levers: bench_optimise_V.{txt,json}.)
 """
 
 import argparse
@@ -43,7 +49,15 @@ ARGV = ["--vary", "brake.commands[1].time=195:205", "--vary",
         "brake.commands[2].time=210:225", "--vary", "slave_lag=0:5",
         "--minimise", "max_buff@195:250", "--subject-to", "distance<=1.01x",
         "--t-end", "250", "--dt", "0.05", "--grid", "2", "--max-iter", "{max_iter}",
-        "--gradient-reltol", "1e-4", "--json"]
+        "--json"]
+#: the command line's tail of each run: the levers (docs/optimisation.md)
+VARIANTS = {
+    "": ["--design", "half", "--min-improvement", "0.01", "--cheap-trials",
+         "--no-ipopt-scaling", "--sensitivity-abstol", "1e-4"],
+    "full_grid": ["--gradient-reltol", "1e-4"],
+    "half_stop": ["--gradient-reltol", "1e-4", "--design", "half", "--min-improvement",
+                  "0.01"],
+}
 
 
 def consist(folder):
@@ -60,9 +74,12 @@ def consist(folder):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-iter", type=int, default=5)
+    ap.add_argument("--variant", choices=[v for v in VARIANTS if v], default="",
+                    help="an earlier run's command line (default: all the levers)")
     a = ap.parse_args()
-    argv = [x.format(max_iter=a.max_iter) for x in ARGV]
-    stem = "bench_optimise" + ("" if a.max_iter == 5 else f"_max_iter_{a.max_iter}")
+    argv = [x.format(max_iter=a.max_iter) for x in ARGV] + VARIANTS[a.variant]
+    stem = ("bench_optimise" + (f"_{a.variant}" if a.variant else "")
+            + ("" if a.max_iter == 5 else f"_max_iter_{a.max_iter}"))
     with tempfile.TemporaryDirectory() as folder:
         path = consist(folder)
         t0 = time.perf_counter()
@@ -90,7 +107,14 @@ def main():
               f"{c['gradient_runs']} runs with gradients at {c['gradient_run_cost']:.2f} "
               f"plain runs each: {r['evaluations']:.1f} plain-run equivalents; verified: "
               f"{r['verified']}; wall {wall:.0f} s at load {r['load_average'][0]:.1f}",
-              f"target (at most 30 evaluations, verified): {'met' if met else 'NOT met'}"]
+              f"  value runs: {c.get('value_runs', 0)} at {c.get('value_run_cost', 0):.2f} "
+              f"plain runs each",
+              f"  IDAS steps: {c['plain_run_steps']:,.0f} per plain run, "
+              f"{c['gradient_run_steps']:,.0f} per run with gradients; the optimum is "
+              + {"ipopt_end": "IPOPT's end point", "grid": "the best grid point"}[
+                  r["verification"]["optimum_is"]]]
+    lines += [f"  warning: {w}" for w in r["warnings"]]
+    lines += [f"target (at most 30 evaluations, verified): {'met' if met else 'NOT met'}"]
     text = "\n".join(lines)
     print(text)
     RESULTS.mkdir(exist_ok=True)

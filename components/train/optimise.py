@@ -73,6 +73,9 @@ IPOPT_OPTIONS = {"ipopt.hessian_approximation": "limited-memory", "ipopt.print_l
 IPOPT_ENDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded",
                "Search_Direction_Becomes_Too_Small", "Feasible_Point_Found",
                "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded")
+#: the absolute tolerance of the one direction of a value run (:class:`Problem`): so large
+#: that IDAS's error and Newton tests see only the DAE's states
+UNCHECKED_ABSTOL = 1e20
 #: the globalisation's designs (:func:`candidate_points`)
 DESIGNS = ("full", "half")
 
@@ -138,18 +141,28 @@ class Problem(ca.Callback):
     (or a callable of the parameter values), ``opts``: IDAS options.  Values and exact
     Jacobian come from one IDAS forward-sensitivity run, cached per point because IPOPT
     asks for the value and the Jacobian at the same x; ``account`` (a list) receives the
-    process CPU time of each run (a failed one too), ``steps`` IDAS's steps."""
+    process CPU time of each run (a failed one too), ``steps`` IDAS's steps.  With
+    ``cheap_trials`` a point where IPOPT asks only for values (a line search's trial
+    point) gets a *value run* instead: the same integrator and outputs with one direction
+    kept out of IDAS's error test (``fsens_abstol`` :data:`UNCHECKED_ABSTOL`;
+    sensitivities() needs a parameter), so the steps of a plain run at these
+    tolerances; its CPU times go to ``value_account``."""
 
-    def __init__(self, model, t, outputs, names, box, start=None, opts=None, account=None):
+    def __init__(self, model, t, outputs, names, box, start=None, opts=None, account=None,
+                 cheap_trials=False, value_account=None):
         ca.Callback.__init__(self)
         self.model, self.t, self.outputs, self.names = model, np.asarray(t), outputs, names
         self.lo, self.hi = (np.asarray(b, dtype=float) for b in box)
         self.start, self.opts = start, dict(opts or {})
         self.account = [] if account is None else account
+        self.cheap_trials = cheap_trials
+        self.value_account = [] if value_account is None else value_account
         self.ng = len(outputs) - 1
-        self.cache = {}
+        self.cache, self.value_cache = {}, {}
         self.calls = 0
         self.steps = []
+        self.trace = []  # (kind of run, point, objective) in IPOPT's order
+        self.value_asked = False
         self.construct("objective", {"enable_fd": False})
 
     def get_n_in(self):
@@ -164,10 +177,33 @@ class Problem(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(1 if i == 0 else self.ng, 1)
 
-    def point(self, x):
+    def _key(self, x):
         # IPOPT may step outside the bounds by rounding (~1e-9)
         x = np.clip(np.asarray(x, dtype=float).ravel(), self.lo, self.hi)
-        key = tuple(np.round(x, 12))
+        return tuple(np.round(x, 12))
+
+    def values(self, x):
+        """The outputs at x: the gradient run's if there is one, else a value run (with
+        ``cheap_trials``) or a gradient run."""
+        key = self._key(x)
+        if key in self.cache or not self.cheap_trials or not self.value_asked:
+            self.value_asked = True  # IPOPT's start: its gradient is always asked for
+            return self.point(x)[0]
+        if key not in self.value_cache:
+            c0 = time.process_time()
+            try:
+                s = sensitivities(self.model, self.t, self.outputs, self.names[:1],
+                                  values=dict(zip(self.names, key)), initial=self.start,
+                                  method="forward",
+                                  **{**self.opts, "fsens_abstol": UNCHECKED_ABSTOL})
+            finally:
+                self.value_account.append(time.process_time() - c0)
+            self.value_cache = {key: s.values}
+            self.trace.append(("value", key, float(s.values[0])))
+        return self.value_cache[key]
+
+    def point(self, x):
+        key = self._key(x)
         if key not in self.cache:
             self.calls += 1
             c0 = time.process_time()
@@ -178,11 +214,12 @@ class Problem(ca.Callback):
             finally:  # a failed run cost what it cost
                 self.account.append(time.process_time() - c0)
             self.steps.append(int(s.stats.get("nsteps", 0)))
+            self.trace.append(("gradient", key, float(s.values[0])))
             self.cache = {key: (s.values, s.jacobian)}
         return self.cache[key]
 
     def eval(self, args):
-        y, _ = self.point(args[0])
+        y = self.values(args[0])
         return [ca.DM(y[0])] + ([ca.DM(y[1:])] if self.ng else [])
 
     def has_jacobian(self):
@@ -342,12 +379,13 @@ class StopWhenFlat(ca.Callback):
 
 
 def _ipopt(model, t, specs, names, box, start, gradient_tolerances, x_start, scale,
-           constraints, outputs, limits, max_iter, min_improvement):
-    """IPOPT from ``x_start`` on the gradient runs: (end point, solver stats, the CPU time
-    and IDAS steps of each gradient run, whether :class:`StopWhenFlat` stopped it)."""
-    cpu_grad = []
+           constraints, outputs, limits, max_iter, min_improvement, cheap_trials,
+           ipopt_options):
+    """IPOPT from ``x_start`` on the gradient runs: (end point, solver stats, the
+    :class:`Problem` with the CPU times and IDAS steps of its runs, whether
+    :class:`StopWhenFlat` stopped it)."""
     f = Problem(model, t[[0, -1]], specs, names, box, start,
-                {**TOLERANCES, **(gradient_tolerances or {})}, cpu_grad)
+                {**TOLERANCES, **(gradient_tolerances or {})}, cheap_trials=cheap_trials)
     x = ca.MX.sym("x", len(names))
     out = f(x)
     # the objective scaled in the expression, as brake-timing's verified run had it (the
@@ -358,7 +396,7 @@ def _ipopt(model, t, specs, names, box, start, gradient_tolerances, x_start, sca
         nlp["g"] = out[1]
         g_lo, g_hi = _constraint_bounds(outputs, constraints, limits)
         bounds = {"lbg": g_lo, "ubg": g_hi}
-    options = {**IPOPT_OPTIONS, "ipopt.max_iter": int(max_iter)}
+    options = {**IPOPT_OPTIONS, **(ipopt_options or {}), "ipopt.max_iter": int(max_iter)}
     stop = None
     if min_improvement is not None:
         stop = StopWhenFlat(len(names), len(outputs) - 1, bounds.get("lbg", []),
@@ -367,26 +405,33 @@ def _ipopt(model, t, specs, names, box, start, gradient_tolerances, x_start, sca
     solver = ca.nlpsol("ipopt", "ipopt", nlp, options)
     sol = solver(x0=list(x_start), lbx=box[0], ubx=box[1], **bounds)
     x_end = np.clip(np.asarray(sol["x"], dtype=float).ravel(), box[0], box[1])
-    return x_end, solver.stats(), cpu_grad, f.steps, bool(stop is not None and stop.stopped)
+    return x_end, solver.stats(), f, bool(stop is not None and stop.stopped)
 
 
-def _counts(plain, cpu_grad, steps_grad):
+def _counts(plain, problem):
     """``evaluations`` (plain-run equivalents) and ``evaluation_counts``: each plain run
-    one, each gradient run its process CPU time over the plain runs' mean; IDAS's steps
-    beside, a count that the machine's load does not move."""
+    one, each gradient run and value run its process CPU time over the plain runs' mean;
+    IDAS's steps beside, a count that the machine's load does not move."""
     mean_plain = float(np.mean(plain.cpu))
-    return float(len(plain.cpu) + sum(cpu_grad) / mean_plain), {
+    cpu_grad, cpu_value = problem.account, problem.value_account
+    counts = {
         "plain_runs": len(plain.cpu), "gradient_runs": len(cpu_grad),
         "gradient_run_cost": (float(np.mean(cpu_grad)) / mean_plain if cpu_grad else 0.0),
         "plain_run_cpu_s": mean_plain,
         "plain_run_steps": float(np.mean(plain.steps)) if plain.steps else 0.0,
-        "gradient_run_steps": float(np.mean(steps_grad)) if steps_grad else 0.0}
+        "gradient_run_steps": float(np.mean(problem.steps)) if problem.steps else 0.0}
+    if problem.cheap_trials:
+        counts["value_runs"] = len(cpu_value)
+        counts["value_run_cost"] = (float(np.mean(cpu_value)) / mean_plain if cpu_value
+                                    else 0.0)
+    return float(len(plain.cpu) + (sum(cpu_grad) + sum(cpu_value)) / mean_plain), counts
 
 
 def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
              max_iter=MAX_ITER, sharpness=SHARPNESS, tolerances=None,
              gradient_tolerances=None, model=None, keep_results=False, points=None,
-             outputs=None, design="full", min_improvement=None):
+             outputs=None, design="full", min_improvement=None, cheap_trials=False,
+             ipopt_options=None):
     """Minimise the output ``minimise`` of ``train``'s run over ``t_end`` s by the
     parameters of ``vary`` ({name or pattern: (low, high)}, SI) subject to ``subject_to``
     (strings, see :class:`Constraint`), as a JSON-able dict: ``optimum`` {parameter:
@@ -407,7 +452,11 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
     ``ltd sensitivity`` does not define (``true_value(res)``, ``spec(res, sharpness)``);
     ``design``: "full" grid or its "half" fraction (:func:`candidate_points`);
     ``min_improvement``: stop IPOPT after an iteration that improves the objective by
-    less than this fraction (:class:`StopWhenFlat`; None: IPOPT's own criteria)."""
+    less than this fraction (:class:`StopWhenFlat`; None: IPOPT's own criteria);
+    ``cheap_trials``: IPOPT's trial points by value runs, gradient runs only where it
+    asks for a gradient (:class:`Problem`); ``ipopt_options``: over
+    :data:`IPOPT_OPTIONS` (``{"ipopt.nlp_scaling_method": "none"}`` saves the gradient
+    run of IPOPT's scaling at its start before it pushes that off the bounds)."""
     if not t_end > 0:
         raise ModelError(f"t_end must be positive, got {t_end}")
     grid = int(grid)
@@ -462,10 +511,10 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
     # 3. IPOPT on the smooth outputs, their definition fixed at its start
     specs = [_gradient_spec(items[o], res_start, sharpness) for o in outputs]
     box = model.parameter_bounds(names, dict(zip(names, x_start)), within=(lo, hi))
-    x_end, stats, cpu_grad, steps_grad, flat = _ipopt(
+    x_end, stats, problem, flat = _ipopt(
         model, t, specs, names, box, start, gradient_tolerances, x_start,
         abs(best) if best else 1.0, constraints, outputs, limits, max_iter,
-        min_improvement)
+        min_improvement, cheap_trials, ipopt_options)
     # 4. verification by a plain run, and the best verified point returned
     if np.array_equal(x_end, x_start):  # IPOPT did not move: its start's run is the check
         res_end, y_end = res_start, runs[i_best][1][1]
@@ -489,7 +538,7 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
                         "IPOPT's start, is reported")
     met = feasible(y_opt, CONSTRAINT_TOL)
     not_worse = best >= y_opt[minimise] - VERIFY_FRACTION * abs(y_opt[minimise])
-    evaluations, counts = _counts(plain, cpu_grad, steps_grad)
+    evaluations, counts = _counts(plain, problem)
     out = {
         "optimum": {n: float(v) for n, v in zip(names, x_opt)},
         "objective_start": float(y_base[minimise]),
@@ -509,7 +558,10 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
         "baseline": {n: float(v) for n, v in zip(names, x_base)},
         "bounds": {n: [float(a), float(b)] for n, a, b in vars_},
         "ipopt": {"iterations": int(stats["iter_count"]), "status": status,
-                  "failed": bool(failed), "stopped_flat": flat},
+                  "failed": bool(failed), "stopped_flat": flat,
+                  "runs": [{"kind": kind, "point": dict(zip(names, map(float, key))),
+                            "objective_smooth": value}
+                           for kind, key, value in problem.trace]},
         "grid": [{"point": {n: float(v) for n, v in zip(names, x)},
                   "outputs": {k: float(v) for k, v in y.items()}}
                  for x, (_, y) in runs[:len(points)]],

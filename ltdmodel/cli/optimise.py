@@ -45,6 +45,12 @@ def add_optimise_parser(sub):
                    help="stop IPOPT after an iteration that lowers the objective by less "
                    "than this fraction of it (e.g. 0.01, the verification's; default: "
                    "IPOPT's own criteria)")
+    p.add_argument("--cheap-trials", action="store_true",
+                   help="evaluate IPOPT's trial points by runs without sensitivities, a run "
+                   "with gradients only where IPOPT asks for a gradient")
+    p.add_argument("--no-ipopt-scaling", action="store_true",
+                   help="no gradient-based scaling by IPOPT (it costs a run with gradients "
+                   "at the start; the objective is already divided by its start's value)")
     p.add_argument("--max-iter", type=integer(1), default=None,
                    help="IPOPT iteration limit (default 12)")
     p.add_argument("--sharpness", type=number(above=0), default=None,
@@ -106,6 +112,10 @@ def run_optimise(args):
     options = {k: getattr(args, k) for k in ("grid", "max_iter", "sharpness", "design",
                                              "min_improvement")
                if getattr(args, k) is not None}
+    if args.cheap_trials:
+        options["cheap_trials"] = True
+    if args.no_ipopt_scaling:
+        options["ipopt_options"] = {"ipopt.nlp_scaling_method": "none"}
     grad = {}
     if args.gradient_reltol is not None:
         grad = {"reltol": args.gradient_reltol, "abstol": args.gradient_reltol / 100}

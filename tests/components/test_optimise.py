@@ -54,6 +54,24 @@ def test_the_two_wagon_optimum_is_the_analytic_vertex(two_wagons):
         counts["plain_runs"] + counts["gradient_runs"] * counts["gradient_run_cost"])
 
 
+def test_cheap_trials_find_the_vertex_with_value_runs(two_wagons):
+    """The same optimum with IPOPT's trial points evaluated by value runs: fewer
+    gradient runs than points IPOPT visited, each kind counted."""
+    train, model = two_wagons
+    limit = MASS * G / 2000
+    r = optimise(train, {"veh1.davis_a": (0.0, 2.0), "veh2.davis_a": (0.0, 4.0)},
+                 "energy.resistance_grade", [f"cpl1.f<={limit}"], t_end=40.0, dt=0.05,
+                 grid=2, max_iter=30, model=model, cheap_trials=True)
+    assert r["optimum"]["veh1.davis_a"] == pytest.approx(2.0, abs=1e-4)
+    assert r["optimum"]["veh2.davis_a"] == pytest.approx(3.0, abs=1e-3)
+    assert r["verified"]
+    c = r["evaluation_counts"]
+    assert c["value_runs"] >= 1 and c["gradient_runs"] >= 1
+    assert r["evaluations"] == pytest.approx(c["plain_runs"] + c["gradient_runs"]
+                                             * c["gradient_run_cost"] + c["value_runs"]
+                                             * c["value_run_cost"])
+
+
 def test_a_relative_constraint_is_relative_to_the_starting_point():
     c = Constraint("distance<=1.05x")
     assert (c.output, c.op, c.relative) == ("distance", "<=", True)
