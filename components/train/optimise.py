@@ -255,7 +255,7 @@ class Problem(ca.Callback):
         return self._jac
 
 
-def _gradient_spec(item, run, sharpness):
+def gradient_spec(item, run, sharpness):
     """The output of the gradient runs: a max_force over every coupling as the cosh form
     of SmoothMax (|f| aggregated as +f and -f, as brake-timing has always used it), any
     other output as ``ltd sensitivity`` defines it."""
@@ -509,7 +509,7 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
     best, i_best = min(ok)
     x_start, (res_start, _) = runs[i_best]
     # 3. IPOPT on the smooth outputs, their definition fixed at its start
-    specs = [_gradient_spec(items[o], res_start, sharpness) for o in outputs]
+    specs = [gradient_spec(items[o], res_start, sharpness) for o in outputs]
     box = model.parameter_bounds(names, dict(zip(names, x_start)), within=(lo, hi))
     x_end, stats, problem, flat = _ipopt(
         model, t, specs, names, box, start, gradient_tolerances, x_start,

@@ -1,39 +1,85 @@
-"""The figures docs/optimisation.md quotes from benchmarks/results/bench_optimise.json are
-that run's (the docs' rule: generated or test-checked, never retyped)."""
+"""The figures docs/optimisation.md quotes from the ltd optimise benchmarks
+(benchmarks/results/bench_optimise*.json, bench_gradient_runs.txt) are those runs' (the
+docs' rule: generated or test-checked, never retyped)."""
 
 import json
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "benchmarks" / "results"
 
 
-def test_the_optimise_benchmark_figures_are_the_committed_runs():
-    r = json.loads((ROOT / "benchmarks" / "results" / "bench_optimise.json").read_text())
-    text = " ".join((ROOT / "docs" / "optimisation.md").read_text().split())
+def docs():
+    return " ".join((ROOT / "docs" / "optimisation.md").read_text().split())
+
+
+def result(stem):
+    return json.loads((RESULTS / f"{stem}.json").read_text())
+
+
+def test_the_committed_run_meets_the_target_as_quoted():
+    r = result("bench_optimise")
+    c = r["evaluation_counts"]
+    text = docs()
+    assert r["verified"] and r["evaluations"] <= 30
+    assert r["argv"][-8:] == ["--design", "half", "--min-improvement", "0.01",
+                              "--cheap-trials", "--no-ipopt-scaling",
+                              "--sensitivity-abstol", "1e-4"]
+    for quoted in (f"met in {r['evaluations']:.1f} plain-run equivalents",
+                   f"**{r['evaluations']:.1f} plain-run equivalents, verified**: "
+                   f"{c['plain_runs']} plain runs ({c['plain_run_cpu_s']:.1f} s CPU each), "
+                   f"{c['gradient_runs']} runs with gradients at {c['gradient_run_cost']:.2f} "
+                   f"plain runs each and one value run at {c['value_run_cost']:.2f}",
+                   f"Largest buff force {r['objective'] / 1e3:.1f} kN against "
+                   f"{r['objective_start'] / 1e3:.1f} kN as written and "
+                   f"{r['verification']['best_feasible_grid'] / 1e3:.1f} kN at the best grid "
+                   "point",
+                   f"Wall time {r['wall_time_s']:.0f} s at a load of {r['load_average'][0]:.1f}"):
+        assert quoted in text, quoted
+    guide = " ".join((ROOT / "docs" / "user-guide.md").read_text().split())
+    assert f"({r['evaluations']:.1f} plain-run equivalents, verified)" in guide
+    assert c["value_runs"] == 1 and r["ipopt"]["iterations"] == 1
+    assert r["verification"]["optimum_is"] == "ipopt_end"
+
+
+def test_the_earlier_runs_are_quoted_from_their_files():
+    text = docs()
+    r = result("bench_optimise_full_grid")
     c = r["evaluation_counts"]
     for quoted in (f"largest buff force {r['objective'] / 1e3:.1f} kN against "
                    f"{r['objective_start'] / 1e3:.1f} kN as written",
                    f"{r['verification']['best_feasible_grid'] / 1e3:.1f} kN: IPOPT moved",
-                   f"cost **{r['evaluations']:.1f} plain-run equivalents**",
+                   f"cost {r['evaluations']:.1f} plain-run equivalents",
                    f"{c['plain_runs']} plain runs (the starting point, 8 grid points",
                    f"{c['plain_run_cpu_s']:.1f} s CPU each) and {c['gradient_runs']} runs "
                    f"with gradients at {c['gradient_run_cost']:.2f} plain runs each"):
         assert quoted in text, quoted
-    assert r["verified"] and "**verified**" in text
-    r2 = json.loads((ROOT / "benchmarks" / "results" / "bench_optimise_max_iter_2.json")
-                    .read_text())
+    r2 = result("bench_optimise_full_grid_max_iter_2")
     assert (f"{r2['evaluations']:.1f} plain-run equivalents "
             f"({r2['evaluation_counts']['gradient_runs']} runs with gradients") in text
     assert f"verified, {r2['objective'] / 1e3:.1f} kN" in text and r2["verified"]
+    h = result("bench_optimise_half_stop")
+    ch = h["evaluation_counts"]
+    assert f"best grid point {h['verification']['best_feasible_grid'] / 1e3:.1f} kN" in text
+    assert (f"{h['evaluations']:.1f} plain-run equivalents: that one iteration took "
+            f"{ch['gradient_runs']} runs with gradients at {ch['gradient_run_cost']:.2f} "
+            "plain runs each") in text
+    assert ch["plain_runs"] == 6 and h["ipopt"]["iterations"] == 1
 
 
-def test_brake_timing_through_the_tool_is_the_pinned_result():
-    """The rerun of brake-timing through ltd optimise is docs/results/brake_timing.json in
-    every value but the times, and docs/optimisation.md quotes its count."""
-    pinned = json.loads((ROOT / "docs" / "results" / "brake_timing.json").read_text())
-    rerun = json.loads((ROOT / "benchmarks" / "results"
-                        / "brake_timing_through_optimise.json").read_text())
-    assert {k: v for k, v in rerun.items() if k in pinned and k != "wall_time_s"} == {
-        k: v for k, v in pinned.items() if k != "wall_time_s"}
-    text = " ".join((ROOT / "docs" / "optimisation.md").read_text().split())
-    assert f"The tool's count, new in the JSON, is {rerun['evaluations']:.1f} plain-run" in text
+def test_the_lever_table_is_the_committed_run():
+    lines = (RESULTS / "bench_gradient_runs.txt").read_text().splitlines()[1:]
+    text = (ROOT / "docs" / "optimisation.md").read_text()
+    block = text.split("<!-- bench_gradient_runs:begin", 1)[1].split(
+        "<!-- bench_gradient_runs:end -->", 1)[0].splitlines()[1:]
+    assert block == lines
+    r = json.loads((RESULTS / "bench_gradient_runs.json").read_text())
+    v = {e["variant"]: e for e in r["variants"]}
+    loose = v["forward, reltol 1e-6, directions' abstol 1e-4"]["cost"]
+    flat = docs()
+    for quoted in (f"costs {loose:.1f} plain runs instead of "
+                   f"{v['forward, reltol 1e-6']['cost']:.1f}",
+                   f"cost {v['forward, reltol 1e-6, directions unchecked']['cost']:.1f} here",
+                   f"{v['adjoint, reltol 1e-4']['cost']:.1f} plain runs at reltol 1e-4, more "
+                   f"than the forward method's {v['forward, reltol 1e-4']['cost']:.1f}"):
+        assert quoted in flat, quoted
