@@ -427,6 +427,48 @@ def _counts(plain, problem):
     return float(len(plain.cpu) + (sum(cpu_grad) + sum(cpu_value)) / mean_plain), counts
 
 
+def _check_options(t_end, grid, min_improvement):
+    """The checks of optimise()'s numbers; the grid as an int."""
+    if not t_end > 0:
+        raise ModelError(f"t_end must be positive, got {t_end}")
+    grid = int(grid)
+    if grid < 2:
+        raise ModelError(f"grid must be at least 2 points per variable, got {grid}")
+    if min_improvement is not None and not min_improvement > 0:
+        raise ModelError(f"min_improvement must be positive, got {min_improvement}")
+    return grid
+
+
+def _candidates(lo, hi, grid, design, points):
+    """The globalisation's points: ``points`` clipped to the box, or the grid's."""
+    if points is not None:
+        return [np.clip(np.asarray(x, dtype=float), lo, hi) for x in points]
+    out = candidate_points(lo, hi, grid, design)
+    if len(out) > MAX_GRID_POINTS:
+        raise ModelError(f"a grid of {grid} points for each of {len(lo)} variables is "
+                         f"{len(out)} runs, more than {MAX_GRID_POINTS}: give fewer points "
+                         "(--grid) or fewer variables")
+    return out
+
+
+def _best_feasible(runs, minimise, feasible, constraints, where):
+    """(objective, index) of the best run [(x, (result, outputs))] that meets the
+    constraints exactly; an error naming ``where`` when none does."""
+    ok = [(y[minimise], i) for i, (_, (_, y)) in enumerate(runs) if feasible(y)]
+    if not ok:
+        raise ModelError(f"no point of {where} meets the constraints "
+                         f"{', '.join(c.text for c in constraints)}: relax them or "
+                         "widen the bounds")
+    return min(ok)
+
+
+def ipopt_failed(status, stopped_flat):
+    """Whether IPOPT's return ``status`` is a failure: not one of :data:`IPOPT_ENDED`
+    nor the stop of :class:`StopWhenFlat`."""
+    return status not in IPOPT_ENDED and not (stopped_flat
+                                              and status == "User_Requested_Stop")
+
+
 def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
              max_iter=MAX_ITER, sharpness=SHARPNESS, tolerances=None,
              gradient_tolerances=None, model=None, keep_results=False, points=None,
@@ -457,13 +499,7 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
     asks for a gradient (:class:`Problem`); ``ipopt_options``: over
     :data:`IPOPT_OPTIONS` (``{"ipopt.nlp_scaling_method": "none"}`` saves the gradient
     run of IPOPT's scaling at its start before it pushes that off the bounds)."""
-    if not t_end > 0:
-        raise ModelError(f"t_end must be positive, got {t_end}")
-    grid = int(grid)
-    if grid < 2:
-        raise ModelError(f"grid must be at least 2 points per variable, got {grid}")
-    if min_improvement is not None and not min_improvement > 0:
-        raise ModelError(f"min_improvement must be positive, got {min_improvement}")
+    grid = _check_options(t_end, grid, min_improvement)
     model = model or ltd.compile(train)
     constraints = [c if isinstance(c, Constraint) else Constraint(c) for c in subject_to]
     vars_ = decision_variables(train, model, vary)
@@ -471,14 +507,7 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
     lo = np.array([v[1] for v in vars_])
     hi = np.array([v[2] for v in vars_])
     explicit = points
-    if points is None:
-        points = candidate_points(lo, hi, grid, design)
-        if len(points) > MAX_GRID_POINTS:
-            raise ModelError(f"a grid of {grid} points for each of {len(names)} variables "
-                             f"is {len(points)} runs, more than {MAX_GRID_POINTS}: give "
-                             "fewer points (--grid) or fewer variables")
-    else:
-        points = [np.clip(np.asarray(x, dtype=float), lo, hi) for x in points]
+    points = _candidates(lo, hi, grid, design, points)
     if minimise in [c.output for c in constraints]:
         raise ModelError(f"output '{minimise}' is both the objective and constrained: "
                          "constrain another output")
@@ -499,15 +528,10 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
     runs = [(x, plain(dict(zip(names, x)))) for x in points]
     if np.all((x_base >= lo) & (x_base <= hi)):
         runs.append((x_base, (res_base, y_base)))
-    ok = [(y[minimise], i) for i, (_, (_, y)) in enumerate(runs) if feasible(y)]
-    if not ok:
-        where = (f"the {grid}-point grid" if explicit is None
-                 else f"the {len(points)} starting candidates")
-        raise ModelError(f"no point of {where} meets the constraints "
-                         f"{', '.join(c.text for c in constraints)}: relax them or "
-                         "widen the bounds")
-    best, i_best = min(ok)
-    x_start, (res_start, _) = runs[i_best]
+    where = (f"the {grid}-point grid" if explicit is None
+             else f"the {len(points)} starting candidates")
+    best, i_best = _best_feasible(runs, minimise, feasible, constraints, where)
+    x_start, (res_start, y_start) = runs[i_best]
     # 3. IPOPT on the smooth outputs, their definition fixed at its start
     specs = [gradient_spec(items[o], res_start, sharpness) for o in outputs]
     box = model.parameter_bounds(names, dict(zip(names, x_start)), within=(lo, hi))
@@ -517,21 +541,20 @@ def optimise(train, vary, minimise, subject_to=(), *, t_end, dt=0.01, grid=GRID,
         min_improvement, cheap_trials, ipopt_options)
     # 4. verification by a plain run, and the best verified point returned
     if np.array_equal(x_end, x_start):  # IPOPT did not move: its start's run is the check
-        res_end, y_end = res_start, runs[i_best][1][1]
+        res_end, y_end = res_start, y_start
     else:
         res_end, y_end = plain(dict(zip(names, x_end)))
     end_met = feasible(y_end, CONSTRAINT_TOL)
     status = stats["return_status"]
-    failed = status not in IPOPT_ENDED and not (flat and status == "User_Requested_Stop")
+    failed = ipopt_failed(status, flat)
     warnings = []
     if failed:
         warnings.append(f"IPOPT failed ({status}): the optimum is not verified; the best "
                         "point that a plain run verified is reported")
     use_end = end_met and y_end[minimise] <= best
-    if use_end:
-        x_opt, res_opt, y_opt = x_end, res_end, y_end
-    else:
-        x_opt, res_opt, y_opt = x_start, res_start, runs[i_best][1][1]
+    x_opt, res_opt, y_opt = ((x_end, res_end, y_end) if use_end
+                             else (x_start, res_start, y_start))
+    if not use_end:
         why = ("does not meet the constraints" if not end_met
                else f"is worse ({y_end[minimise]:.6g} against {best:.6g})")
         warnings.append(f"IPOPT's end point {why}: the best feasible starting candidate, "
