@@ -34,7 +34,8 @@ def run(capsys, *argv):
     return status, out.out, out.err
 
 
-@pytest.mark.parametrize("extra", [[], ["--sensitivity-abstol", "1e-4"]])
+@pytest.mark.parametrize("extra", [[], ["--sensitivity-abstol", "1e-4"],
+                                   ["--cheap-trials", "--no-ipopt-scaling"]])
 def test_the_json_holds_the_analytic_optimum(consist, capsys, extra):
     """The rear wagon's Davis constant a2 in [0, 4] N/kN, the front's at the catalogue's
     0.92: the work of the resistances is the more negative the larger a2, and the

@@ -72,6 +72,27 @@ def test_cheap_trials_find_the_vertex_with_value_runs(two_wagons):
                                              * c["value_run_cost"])
 
 
+def test_a_flat_iteration_stops_ipopt(two_wagons):
+    """With min_improvement 0.5 the first iteration, which improves the objective (the
+    work of the resistances, divided by the grid's best) by a few per cent, stops IPOPT:
+    its own status User_Requested_Stop, not a failure; the point is verified."""
+    train, model = two_wagons
+    limit = MASS * G / 2000
+    kw = dict(t_end=40.0, dt=0.05, grid=2, max_iter=30, model=model)
+    vary = {"veh1.davis_a": (0.0, 2.0), "veh2.davis_a": (0.0, 4.0)}
+    full = optimise(train, vary, "energy.resistance_grade", [f"cpl1.f<={limit}"], **kw)
+    r = optimise(train, vary, "energy.resistance_grade", [f"cpl1.f<={limit}"],
+                 min_improvement=0.5, **kw)
+    assert r["ipopt"]["status"] == "User_Requested_Stop" and r["ipopt"]["stopped_flat"]
+    assert not r["ipopt"]["failed"] and r["verified"]
+    assert r["ipopt"]["iterations"] == 1 < full["ipopt"]["iterations"]
+    assert (r["evaluation_counts"]["gradient_runs"]
+            < full["evaluation_counts"]["gradient_runs"])
+    with pytest.raises(ModelError) as err:
+        optimise(train, vary, "energy.resistance_grade", min_improvement=0.0, **kw)
+    assert str(err.value) == "min_improvement must be positive, got 0.0"
+
+
 def test_a_relative_constraint_is_relative_to_the_starting_point():
     c = Constraint("distance<=1.05x")
     assert (c.output, c.op, c.relative) == ("distance", "<=", True)
