@@ -91,7 +91,9 @@ def main():
            "variants": []}
     value_variants = [("value run, reltol 1e-4 (one direction unchecked)", "forward",
                        {"reltol": 1e-4, "abstol": 1e-6, "fsens_abstol": UNCHECKED_ABSTOL},
-                       NAMES[:1])]
+                       NAMES[:1]),
+                      ("value run, reltol 1e-6 (one direction unchecked)", "forward",
+                       {"fsens_abstol": UNCHECKED_ABSTOL}, NAMES[:1])]
     for label, method, options, *names in [v + (NAMES,) for v in VARIANTS] + value_variants:
         run(method, options, names=names[0])  # builds
         c0 = time.process_time()

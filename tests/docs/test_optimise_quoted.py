@@ -77,9 +77,14 @@ def test_the_lever_table_is_the_committed_run():
     v = {e["variant"]: e for e in r["variants"]}
     loose = v["forward, reltol 1e-6, directions' abstol 1e-4"]["cost"]
     flat = docs()
-    for quoted in (f"costs {loose:.1f} plain runs instead of "
-                   f"{v['forward, reltol 1e-6']['cost']:.1f}",
-                   f"cost {v['forward, reltol 1e-6, directions unchecked']['cost']:.1f} here",
-                   f"{v['adjoint, reltol 1e-4']['cost']:.1f} plain runs at reltol 1e-4, more "
-                   f"than the forward method's {v['forward, reltol 1e-4']['cost']:.1f}"):
+    value = v["value run, reltol 1e-6 (one direction unchecked)"]
+    for quoted in (f"costs {loose:.2f} plain runs instead of "
+                   f"{v['forward, reltol 1e-6']['cost']:.2f}",
+                   f"cost {v['forward, reltol 1e-6, directions unchecked']['cost']:.2f} here",
+                   f"{v['adjoint, reltol 1e-4']['cost']:.2f} plain runs at reltol 1e-4, "
+                   f"against the forward method's {v['forward, reltol 1e-4']['cost']:.2f}",
+                   f"costs about as much per run ({loose:.2f} against "
+                   f"{v['forward, reltol 1e-4']['cost']:.2f})",
+                   f"({value['steps']:,} against {r['plain_run_steps']:,}) but costs "
+                   f"{value['cost']:.2f} plain runs"):
         assert quoted in flat, quoted
