@@ -6,15 +6,16 @@ command times and the remote's radio lag; minimise the largest buff force of the
 30 plain-run equivalents (``evaluations``, docs/optimisation.md) and a verified optimum.
 The run uses the levers of docs/optimisation.md ("The target on the sample consist"): the
 half fraction of the 2 x 2 x 2 grid, IPOPT stopped once an iteration improves the
-objective by less than the verification's 1 %, its trial points by value runs, no IPOPT
-scaling, and gradient runs at the plain runs' tolerances with the directions' abstol
-1e-4.  Output in benchmarks/results/bench_optimise.{txt,json}.
+objective by less than the verification's 1 %, no IPOPT scaling, and gradient runs at
+the plain runs' tolerances with the directions' abstol 1e-4.  Output in
+benchmarks/results/bench_optimise.{txt,json}.
 
     PYTHONPATH=. python benchmarks/bench_optimise.py [--max-iter N] [--variant V]
 
 (--max-iter other than 5 writes bench_optimise[_V]_max_iter_N.{txt,json}; --variant
 full_grid is the command line of the first run, without the levers, half_stop the second,
-with the first two levers: bench_optimise_V.{txt,json}.)
+with the first two levers, cheap_trials the third, with --cheap-trials as well:
+bench_optimise_V.{txt,json}.)
 """
 
 import argparse
@@ -52,11 +53,13 @@ ARGV = ["--vary", "brake.commands[1].time=195:205", "--vary",
         "--json"]
 #: the command line's tail of each run: the levers (docs/optimisation.md)
 VARIANTS = {
-    "": ["--design", "half", "--min-improvement", "0.01", "--cheap-trials",
-         "--no-ipopt-scaling", "--sensitivity-abstol", "1e-4"],
+    "": ["--design", "half", "--min-improvement", "0.01", "--no-ipopt-scaling",
+         "--sensitivity-abstol", "1e-4"],
     "full_grid": ["--gradient-reltol", "1e-4"],
     "half_stop": ["--gradient-reltol", "1e-4", "--design", "half", "--min-improvement",
                   "0.01"],
+    "cheap_trials": ["--design", "half", "--min-improvement", "0.01", "--cheap-trials",
+                     "--no-ipopt-scaling", "--sensitivity-abstol", "1e-4"],
 }
 
 

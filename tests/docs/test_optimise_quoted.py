@@ -22,14 +22,14 @@ def test_the_committed_run_meets_the_target_as_quoted():
     c = r["evaluation_counts"]
     text = docs()
     assert r["verified"] and r["evaluations"] <= 30
-    assert r["argv"][-8:] == ["--design", "half", "--min-improvement", "0.01",
-                              "--cheap-trials", "--no-ipopt-scaling",
-                              "--sensitivity-abstol", "1e-4"]
+    assert r["argv"][-7:] == ["--design", "half", "--min-improvement", "0.01",
+                              "--no-ipopt-scaling", "--sensitivity-abstol", "1e-4"]
+    assert "--cheap-trials" not in r["argv"]
     for quoted in (f"met in {r['evaluations']:.1f} plain-run equivalents",
                    f"**{r['evaluations']:.1f} plain-run equivalents, verified**: "
-                   f"{c['plain_runs']} plain runs ({c['plain_run_cpu_s']:.1f} s CPU each), "
-                   f"{c['gradient_runs']} runs with gradients at {c['gradient_run_cost']:.2f} "
-                   f"plain runs each and one value run at {c['value_run_cost']:.2f}",
+                   f"{c['plain_runs']} plain runs ({c['plain_run_cpu_s']:.1f} s CPU each) "
+                   f"and {c['gradient_runs']} runs with gradients at "
+                   f"{c['gradient_run_cost']:.2f} plain runs each",
                    f"Largest buff force {r['objective'] / 1e3:.1f} kN against "
                    f"{r['objective_start'] / 1e3:.1f} kN as written and "
                    f"{r['verification']['best_feasible_grid'] / 1e3:.1f} kN at the best grid "
@@ -38,8 +38,15 @@ def test_the_committed_run_meets_the_target_as_quoted():
         assert quoted in text, quoted
     guide = " ".join((ROOT / "docs" / "user-guide.md").read_text().split())
     assert f"({r['evaluations']:.1f} plain-run equivalents, verified)" in guide
-    assert c["value_runs"] == 1 and r["ipopt"]["iterations"] == 1
-    assert r["verification"]["optimum_is"] == "ipopt_end"
+    assert r["ipopt"]["iterations"] == 1 and r["verification"]["optimum_is"] == "ipopt_end"
+    t = result("bench_optimise_cheap_trials")
+    ct = t["evaluation_counts"]
+    assert t["optimum"] == r["optimum"] and t["objective"] == r["objective"]
+    assert (f"the same iterates and optimum to the last digit, {t['evaluations']:.1f} "
+            f"plain-run equivalents: {ct['gradient_runs']} runs with gradients at "
+            f"{ct['gradient_run_cost']:.2f} and one value run at "
+            f"{ct['value_run_cost']:.2f}") in text
+    assert ct["value_runs"] == 1
 
 
 def test_the_earlier_runs_are_quoted_from_their_files():
