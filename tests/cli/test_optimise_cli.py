@@ -34,14 +34,16 @@ def run(capsys, *argv):
     return status, out.out, out.err
 
 
-def test_the_json_holds_the_analytic_optimum(consist, capsys):
+@pytest.mark.parametrize("extra", [[], ["--sensitivity-abstol", "1e-4"],
+                                   ["--cheap-trials", "--no-ipopt-scaling"]])
+def test_the_json_holds_the_analytic_optimum(consist, capsys, extra):
     """The rear wagon's Davis constant a2 in [0, 4] N/kN, the front's at the catalogue's
     0.92: the work of the resistances is the more negative the larger a2, and the
     coupler carries m g (a2 - a1) / 2000 (the speed terms cancel between equal wagons),
     so with that force at most m g / 2000 the optimum is a2 = a1 + 1 = 1.92."""
     status, out, _ = run(capsys, consist, "--vary", "veh2.davis_a=0:4", "--minimise",
                          "energy.resistance_grade", "--subject-to", f"cpl1.f<={LIMIT}",
-                         "--t-end", 40, "--dt", 0.05, "--grid", 2, "--json")
+                         "--t-end", 40, "--dt", 0.05, "--grid", 2, "--json", *extra)
     assert status == 0
     r = json.loads(out)
     assert {"optimum", "objective_start", "objective", "constraints", "verified",
@@ -60,6 +62,8 @@ def test_the_json_holds_the_analytic_optimum(consist, capsys):
     (["--vary", "veh2.davis_a=a:4"],
      "argument --vary: bounds of 'veh2.davis_a' must be numbers, got 'a:4'"),
     (["--vary", "h1=0.1:0.3", "--vary", "h1=0.2:0.3"], "argument --vary: h1 is given twice"),
+    (["--vary", "h1=0.1:0.3", "--design", "half", "--grid", "3"],
+     "argument --design: half is a two-level design: give --grid 2"),
     (["--vary", "h1=0.1:0.3", "--subject-to", "distance<1.05x"],
      "argument --subject-to: constraint 'distance<1.05x' cannot be read: write "
      "OUTPUT<=VALUE, OUTPUT>=VALUE or OUTPUT<=FACTORx (relative to the starting point), "
