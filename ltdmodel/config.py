@@ -61,6 +61,19 @@ RETRY_STEPS_PER_CHECKPOINT = 10
 #: by about that much can hand the maximum to the other peak (a kink of the maximum), and
 #: a central difference over such a step measures the secant across it
 PEAK_TIE_TOLERANCE = 0.01
+#: the sensitivities of a Maximum (its maximising signal's Final at t*) run at reltol and
+#: abstol times this, and t* is located on a plain run at the same tolerances.  At a
+#: stick-slip peak the derivative of the force varies fast with time (on the sample
+#: consist d ln F / d ln h1 falls by 0.9 per ms), and the adjoint there is limited by the
+#: forward run's states, not by its backward tolerances: at reltol 1e-6 it was 7 % (h1) to
+#: 25 % (ramp_rate) off forward sensitivities however it was seeded or checkpointed; at
+#: 1e-8, with t* of a 1e-8 run, both methods agree to 1e-4 (with t* of the 1e-6 run the
+#: 10 us between the two runs' peaks cost 1 to 3.5 %; docs/optimisation.md)
+MAXIMUM_TOLERANCE_FACTOR = 0.01
+#: the tightest reltol that factor makes (IDAS near round-off is not more accurate)
+MAXIMUM_RELTOL_MIN = 1e-10
+#: the tightened runs of a Maximum get this many times the step budget (max_num_steps)
+MAXIMUM_STEP_BUDGET_FACTOR = 10
 #: output times over the two grid intervals around a Maximum's largest sample, where the
 #: run is restarted to locate the maximum between grid points (200 per interval: 0.05 ms
 #: on the 10 ms grid of ``ltd sensitivity``)

@@ -25,10 +25,14 @@ from ltdmodel.config import (
     ADJOINT_STEP_FRACTION,
     KS_MEAN_MIN,
     KS_SEED_RATIO,
+    MAXIMUM_RELTOL_MIN,
+    MAXIMUM_STEP_BUDGET_FACTOR,
+    MAXIMUM_TOLERANCE_FACTOR,
     PEAK_REFINE_POINTS,
     PEAK_TIE_TOLERANCE,
     RETRY_STEPS_PER_CHECKPOINT,
     SENSITIVITY_DEFAULTS,
+    SOLVER_DEFAULTS,
     START_STEP,
 )
 from ltdmodel.errors import ModelError
@@ -236,10 +240,18 @@ class Maximum:
     kink there and the derivative returned is one-sided (that of the current maximiser);
     ``Sensitivities.maxima[label]["one_sided"]`` says so (docs/optimisation.md, "The true
     maximum").  ``absolute=True`` maximises |y_j| (signals +y_j and -y_j).
+
+    ``tolerance_factor``: its sensitivities run at the caller's reltol and abstol times
+    this (:data:`MAXIMUM_TOLERANCE_FACTOR`, 0.01), and t* is located on a plain run at
+    those tolerances, not on the caller's ``reference``: at a sharp peak the adjoint's
+    error follows the forward run's, and the derivative moves fast with t*
+    (docs/optimisation.md, "Why the adjoint of a true maximum was off").  1 keeps the
+    caller's tolerances and reference.
     """
 
     def __init__(self, names, *, absolute=False, window=None,
-                 tie_tolerance=PEAK_TIE_TOLERANCE, label=None):
+                 tie_tolerance=PEAK_TIE_TOLERANCE, label=None,
+                 tolerance_factor=MAXIMUM_TOLERANCE_FACTOR):
         names = [names] if isinstance(names, str) or callable(names) else list(names)
         if not names:
             raise ModelError("Maximum: give at least one signal")
@@ -251,10 +263,14 @@ class Maximum:
             window = (a, b)
         if not (np.isfinite(tie_tolerance) and tie_tolerance >= 0):
             raise ModelError(f"Maximum: tie_tolerance must be >= 0, got {tie_tolerance}")
+        if not (np.isfinite(tolerance_factor) and 0 < tolerance_factor <= 1):
+            raise ModelError(f"Maximum: tolerance_factor must be in (0, 1], got "
+                             f"{tolerance_factor}")
         self.names = names
         self.absolute = bool(absolute)
         self.window = window
         self.tie_tolerance = float(tie_tolerance)
+        self.tolerance_factor = float(tolerance_factor)
         kind = "max_abs" if absolute else "max"
         self.label = label or f"{kind}({','.join(_describe(n) for n in names)})"
 
@@ -824,17 +840,31 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
 
 def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
     """:func:`sensitivities` of outputs among which are Maximum: each its maximiser's
-    Final over [t[0], t*] (Danskin), the others in one call; the rows put together."""
+    Final over [t[0], t*] (Danskin), the others in one call; the rows put together.
+    A Maximum's Final runs at its tightened tolerances (:meth:`Maximum` ``tolerance_factor``)
+    and its t* is located on a plain run at the same tolerances (``reference``, the
+    caller's run, serves a factor of 1)."""
     names, idx = _selection(model, params)
-    if reference is None:
-        p = model.parameter_vector(kw["values"])
-        initial = kw["initial"]
-        if callable(initial):
-            initial = _start_values(model, initial, p, "sensitivities(): initial")
-        grid = t if t.size > 2 else np.linspace(t[0], t[-1], 401)
-        options = {k: v for k, v in kw.items() if k not in ("values", "initial", "codegen")}
-        reference = simulate(model, grid, params=dict(zip(model.parameter_names, p.tolist())),
-                             initial=initial, progress=False, codegen=kw["codegen"], **options)
+    options = {k: v for k, v in kw.items() if k not in ("values", "initial", "codegen")}
+    grid = (reference.t if reference is not None else
+            t if t.size > 2 else np.linspace(t[0], t[-1], 401))
+    located = {}  # tolerance factor -> the plain run on which the maxima are located
+
+    def plain_run(factor):
+        if factor not in located:
+            tight = _tightened(options, factor)
+            if reference is not None and tight == options:
+                located[factor] = reference
+            else:
+                p = model.parameter_vector(kw["values"])
+                initial = kw["initial"]
+                if callable(initial):
+                    initial = _start_values(model, initial, p, "sensitivities(): initial")
+                located[factor] = simulate(
+                    model, grid, params=dict(zip(model.parameter_names, p.tolist())),
+                    initial=initial, progress=False, codegen=kw["codegen"], **tight)
+        return located[factor]
+
     t0 = float(t[0])
     rows, maxima, stats, refs = {}, {}, {}, {}
     wall = build = 0.0
@@ -855,11 +885,15 @@ def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
         add(r)
     for o in specs:
         if isinstance(o, Maximum):
-            pk = maxima[o.label] = o.peak(reference)
+            pk = maxima[o.label] = o.peak(plain_run(o.tolerance_factor))
             # a maximum at the start is the start's value: IDAS needs an interval
             t_star = max(pk["time"], t0 + 1e-9 * (t[-1] - t0))
             final = o._final(pk["signal"], abs(pk["value"]) or 1.0)
-            add(sensitivities(model, [t0, t_star], final, names, method=method, **kw))
+            tight = _tightened(options, o.tolerance_factor)
+            add(sensitivities(model, [t0, t_star], final, names, method=method,
+                              **dict(kw, **tight)))
+            pk["reltol"] = float(tight.get("reltol", SOLVER_DEFAULTS["reltol"]))
+            pk["abstol"] = float(tight.get("abstol", SOLVER_DEFAULTS["abstol"]))
     Y = np.array([rows[o.label][0] for o in specs])
     J = np.array([rows[o.label][1] for o in specs]).reshape(len(specs), len(idx))
     if normalised:
@@ -869,6 +903,23 @@ def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
     return Sensitivities([o.label for o in specs], names, Y, J, normalised=normalised,
                          method=method, references=refs, wall_time=wall, build_time=build,
                          stats=stats, maxima=maxima)
+
+
+def _tightened(options, factor):
+    """IDAS ``options`` of a Maximum's runs: reltol and abstol (and ``abstolv``) times
+    ``factor``, reltol not below :data:`MAXIMUM_RELTOL_MIN`, and the step budget times
+    :data:`MAXIMUM_STEP_BUDGET_FACTOR`; ``options`` itself when nothing tightens."""
+    reltol = float(options.get("reltol", SOLVER_DEFAULTS["reltol"]))
+    ratio = min(1.0, max(factor, MAXIMUM_RELTOL_MIN / reltol))
+    if ratio >= 1.0:
+        return dict(options)
+    steps = options.get("max_num_steps", SOLVER_DEFAULTS["max_num_steps"])
+    out = dict(options, reltol=reltol * ratio,
+               abstol=float(options.get("abstol", SOLVER_DEFAULTS["abstol"])) * ratio,
+               max_num_steps=int(steps * MAXIMUM_STEP_BUDGET_FACTOR))
+    if "abstolv" in options:
+        out["abstolv"] = tuple(float(a) * ratio for a in np.ravel(options["abstolv"]))
+    return out
 
 
 def _resolved(stats):

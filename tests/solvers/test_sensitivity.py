@@ -535,3 +535,50 @@ def test_true_maximum_of_a_train_forward_adjoint_and_central_differences():
                                     progress=False, **tol))["value"] for x in (v + h, v - h)]
         cd.append((ys[0] - ys[1]) / (2 * h))
     np.testing.assert_allclose(f.jacobian[0], cd, rtol=2e-2)
+
+
+@pytest.mark.slow
+def test_adjoint_of_a_true_maximum_at_a_stick_slip_peak():
+    """The sample consist's largest buff force over 20 s (cpl6 at 19.41 s): there the
+    derivative of the force moves fast with time (d ln F / d ln h1 by about 0.9 per ms),
+    and at reltol 1e-6 the adjoint of the point functional, limited by the forward run's
+    states (not by its seed or checkpoints), was 7 % (h1) and 25 % (ramp_rate) off forward
+    sensitivities.  A Maximum's runs now use tolerances 100 times tighter, its t* located
+    on a plain run at those: the two methods agree to 1e-3, and with central differences
+    of the true maximum of plain runs (at the same tolerances, +-1e-4) within 2 %."""
+    from pathlib import Path
+
+    from ltdmodel.components.train.run import consist_train
+
+    consist = Path(__file__).resolve().parents[2] / "studies" / "consists" / "dp_2p40p1.toml"
+    train = consist_train(consist)
+    model = ltd.compile(train)
+    buff = [(lambda m, n=n: -m.expression(n)) for n in train.coupling_force_names()]
+    t = np.linspace(0.0, 20.0, 2001)
+    tol = {"reltol": 1e-6, "abstol": 1e-8, "max_num_steps": 2_000_000}
+    params = ["h1", "ramp_rate"]
+    start = train.equilibrium_start
+
+    def run(method, **kw):
+        return sensitivities(model, t, Maximum(buff, label="max_buff", **kw), params,
+                             initial=start, method=method, normalised=True, **tol)
+
+    old = {m: run(m, tolerance_factor=1.0) for m in ("forward", "adjoint")}
+    apart = np.abs(old["adjoint"].jacobian - old["forward"].jacobian) / np.abs(
+        old["forward"].jacobian)
+    assert apart[0, 1] > 0.1  # the caller's tolerances: ramp_rate far off
+    f, a = run("forward"), run("adjoint")
+    assert f.maxima["max_buff"]["reltol"] == pytest.approx(1e-8)
+    assert f.maxima["max_buff"]["signal_name"] == a.maxima["max_buff"]["signal_name"]
+    np.testing.assert_allclose(a.jacobian, f.jacobian, rtol=1e-3)
+    tight = {"reltol": 1e-8, "abstol": 1e-10, "max_num_steps": 2_000_000}
+    out = Maximum(buff, label="max_buff")
+    p0 = model.parameter_vector()
+    cd = []
+    for name in params:
+        v = p0[model.parameter_index(name)]
+        ys = [out.peak(ltd.simulate(model, t, params={name: x}, initial=start({name: x}),
+                                    progress=False, **tight))["value"]
+              for x in (v * (1 + 1e-4), v * (1 - 1e-4))]
+        cd.append((ys[0] - ys[1]) / (2e-4 * a.values[0]))
+    np.testing.assert_allclose(a.jacobian[0], cd, rtol=2e-2)
