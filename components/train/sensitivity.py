@@ -53,8 +53,23 @@ SHARPNESS = 200.0
 TOLERANCES = {"reltol": 1e-6, "abstol": 1e-8, "max_num_steps": 2_000_000}
 #: s: the width of the smooth steps that close a time window
 WINDOW_WIDTH = 1e-3
-#: relative step of the finite-difference check (each side)
+#: relative step of the finite-difference check (each side) it starts with
 FD_STEP = 0.01
+#: the check's step shrinks by this factor while the maximiser (coupling and peak) is not
+#: the same at p (1 + h) and p (1 - h) as at p, or the two one-sided differences disagree
+FD_SHRINK = 10.0
+#: the smallest step of the check: 100 times the plain runs' reltol (1e-6), whose true
+#: maxima scatter by 4e-7 (the sample consist) to 2e-6 (the 8-vehicle test train) of
+#: themselves between reltol 1e-6 and 1e-8, i.e. by about 0.01 in d ln y / d ln p at
+#: this step (docs/optimisation.md, "The central-difference check")
+FD_MIN_STEP = 1e-4
+#: the plain runs' scatter, relative: one-sided differences that differ by less than this
+#: times the output (over the step) count as agreeing
+FD_NOISE = 2e-6
+#: the peak of a run at p (1 +- h) is the nominal one if it is on the same coupling and
+#: within this many seconds per unit of relative step of its time (a smooth peak moves
+#: in proportion to the step: 0.5 s at 1 %, 5 ms at 0.01 %; a peak of another event does not)
+FD_PEAK_SHIFT = 50.0
 #: the check of a sensitivity warns above this relative difference
 FD_WARNING = 0.10
 #: how many of the largest sensitivities are checked
@@ -125,6 +140,12 @@ class _Peak:
 
     def true_value(self, res):
         return self.maximum().peak(res)["value"]
+
+    def maximiser(self, res):
+        """(coupling, time in s) of the true maximum of the run ``res``."""
+        peak = self.maximum().peak(res)
+        name = peak["signal_name"].lstrip("-").removeprefix("cpl").removesuffix(".f")
+        return int(name), float(peak["time"])
 
     def where(self, peak):
         """JSON of a Maximum's peak: time, coupling, force sign, the second peak."""
@@ -204,6 +225,9 @@ class _Plain:
 
     def true_value(self, res):
         return self.read(res)
+
+    def maximiser(self, res):
+        return None
 
     def spec(self, res, sharpness):
         return self.spec_
@@ -292,12 +316,13 @@ def sensitivity(train, outputs, params, *, t_end, dt=0.01, method="auto",
     :meth:`_Peak.where`} (max_* only),
     ``sensitivities`` {output: {parameter: value}} (d ln y / d ln p when ``normalised``,
     else dy/dp in SI), ``normalised``, ``method`` (``method="auto"``: forward when there
-    are no more parameters than outputs or a max_* output is a true maximum, else the
-    adjoint), ``parameters`` {name: value},
+    are no more parameters than outputs, else the adjoint), ``parameters`` {name: value},
     ``finite_difference_check`` {output: {parameter: {"sensitivity",
-    "central_difference", "relative_difference"}}} for the ``check`` largest
-    sensitivities (central differences of plain runs at p (1 +- fd_step), the true values,
-    the start recomputed), ``warnings`` and ``stats``."""
+    "central_difference", "relative_difference", "step", "maximiser_changed"}}} for the
+    ``check`` largest sensitivities (central differences of plain runs at p (1 +- step),
+    the true values, the start recomputed; the step from ``fd_step`` shrunk while the
+    maximiser changes or the sides disagree: :func:`_checked`), ``warnings`` and
+    ``stats`` (``maximum_reltol``: the tolerance of the true maxima's runs)."""
     if not t_end > 0:
         raise ModelError(f"t_end must be positive, got {t_end}")
     model = ltd.compile(train)
@@ -309,11 +334,6 @@ def sensitivity(train, outputs, params, *, t_end, dt=0.01, method="auto",
     specs = [ks[o.name] if smooth_max and o.name in ks
              else o.maximum() if isinstance(o, _Peak) else o.spec(base, sharpness)
              for o in items]
-    if method == "auto" and not smooth_max and any(isinstance(o, _Peak) for o in items):
-        # the adjoint of a true maximum (a point functional at a sharp peak) was 2 to 24 %
-        # off on the sample consist where the forward method matched central differences
-        # (docs/optimisation.md, "The true maximum")
-        method = "forward"
     s = sensitivities(model, t[[0, -1]] if smooth_max else t, specs, names,
                       initial=_start(train), method=method, normalised=normalised,
                       reference=base, **TOLERANCES)
@@ -332,6 +352,9 @@ def sensitivity(train, outputs, params, *, t_end, dt=0.01, method="auto",
            "stats": {k: v for k, v in s.stats.items()
                      if k in ("nsteps", "nstepsB", "adjoint_resolved", "backend")},
            "warnings": []}
+    tolerances = [m["reltol"] for m in s.maxima.values() if "reltol" in m]
+    if tolerances:  # the true maxima's runs, tightened (solvers Maximum tolerance_factor)
+        out["stats"]["maximum_reltol"] = min(tolerances)
     for name, where in out["peaks"].items():
         second = where["second_peak"]
         if not smooth_max and where["one_sided"]:
@@ -340,23 +363,24 @@ def sensitivity(train, outputs, params, *, t_end, dt=0.01, method="auto",
                 f"{second['time_s']:.3f} s) lies within {100 * second['relative_gap']:.2g} % "
                 f"of the maximum (coupling {where['coupling']} at {where['time_s']:.3f} s): "
                 "the maximum has a kink nearby and its derivative is one-sided")
-    if s.method == "adjoint" and not smooth_max and out["peaks"]:
-        out["warnings"].append(
-            "adjoint of a true maximum: on the sample consist it was less accurate than "
-            "the forward method, which matched central differences; prefer --method "
-            "forward (docs/optimisation.md, 'The true maximum')")
     if s.stats.get("adjoint_resolved") is False:
         out["warnings"].append(
             f"adjoint: {s.stats['nstepsB']} backward steps against {s.stats['nsteps']} "
             "forward: the smooth maximum's gradient is not resolved; use --method forward")
-    out["finite_difference_check"] = _fd_check(train, model, t, items, s, out, p0,
-                                               normalised, fd_step, check)
+    out["finite_difference_check"] = _fd_check(
+        items, s, out, normalised, fd_step, check, base,
+        lambda values: _plain_run(train, model, t, values))
     return out
 
 
-def _fd_check(train, model, t, items, s, out, p0, normalised, step, count):
-    """Central differences of plain runs for the ``count`` largest |sensitivities|
-    (normalised: compared as d ln y / d ln p; else dy/dp)."""
+def _fd_check(items, s, out, normalised, step, count, base, plain):
+    """Central differences of plain runs for the ``count`` largest |sensitivities| of ``s``
+    (normalised: compared as d ln y / d ln p; else dy/dp), each at the largest step of
+    :func:`_fd_steps` at which the maximiser is the nominal run's on both sides and the two
+    one-sided differences agree (:func:`_checked`).  ``out``: the result so far (its
+    ``outputs``, ``parameters`` and ``warnings``); ``base``: the nominal plain run;
+    ``plain(values)``: a plain run at the parameter values ``values`` (name -> value)."""
+    p0 = out["parameters"]
     pairs = []
     for i, o in enumerate(items):
         for j, n in enumerate(s.params):
@@ -365,29 +389,80 @@ def _fd_check(train, model, t, items, s, out, p0, normalised, step, count):
                 big = abs(v)
             else:  # compare in relative terms: d ln y / d ln p
                 y = s.values[i]
-                big = abs(v * p0[model.parameter_index(n)] / y) if y else abs(v)
+                big = abs(v * p0[n] / y) if y else abs(v)
             if np.isfinite(big):
                 pairs.append((big, o, n, float(v)))
     pairs.sort(key=lambda x: -x[0])
     check, runs = {}, {}
+
+    def run(n, value):
+        if (n, value) not in runs:
+            runs[n, value] = plain({n: value})
+        return runs[n, value]
+
     for _, o, n, v in pairs[:count]:
-        p = float(p0[model.parameter_index(n)])
-        h = step * abs(p) if p != 0.0 else step
-        if n not in runs:
-            runs[n] = [_plain_run(train, model, t, {n: p + d}) for d in (h, -h)]
-        yp, ym = (o.true_value(r) for r in runs[n])
-        cd = (yp - ym) / (2 * h)
-        if normalised:
-            y0 = out["outputs"][o.name]
-            cd = cd * p / y0 if y0 else float("nan")
-        # no effect by either (a command after the peak: round-off of 1e-24 at most)
-        rel = abs(v - cd) / abs(cd) if cd else (0.0 if abs(v) < 1e-9 else float("inf"))
-        check.setdefault(o.name, {})[n] = {"sensitivity": v, "central_difference": cd,
-                                           "relative_difference": rel}
-        if not rel <= FD_WARNING:
+        p = float(p0[n])
+        y0 = out["outputs"][o.name]
+        entry = _checked(o, n, v, p, y0, o.maximiser(base), run, normalised, step)
+        check.setdefault(o.name, {})[n] = {k: entry[k] for k in (
+            "sensitivity", "central_difference", "relative_difference", "step",
+            "maximiser_changed")}
+        if entry["maximiser_changed"]:
+            out["warnings"].append(
+                f"finite-difference check: d {o.name} / d {n}: the maximum passes to "
+                f"another peak ({entry['other']}) within +-{100 * entry['step']:g} % of "
+                f"{n}, the smallest step: the derivative is one-sided (that of the peak "
+                f"on coupling {entry['nominal'][0]} at {entry['nominal'][1]:.3f} s) and "
+                "the central difference is the secant across the kink")
+        if not entry["relative_difference"] <= FD_WARNING:
             out["warnings"].append(
                 f"finite-difference check: d {o.name} / d {n}: {v:.4g} against central "
-                f"differences {cd:.4g} at +-{100 * step:g} % ({100 * rel:.0f} % apart): "
-                "the output is not a smooth function of this parameter at that step, or "
-                "the smooth maximum does not follow the true maximum")
+                f"differences {entry['central_difference']:.4g} at "
+                f"+-{100 * entry['step']:g} % ({100 * entry['relative_difference']:.0f} % "
+                "apart): the output is not a smooth function of this parameter at that "
+                "step, or the smooth maximum does not follow the true maximum")
     return check
+
+
+def _fd_steps(step):
+    """The relative steps of the check: ``step``, shrunk by :data:`FD_SHRINK` down to
+    :data:`FD_MIN_STEP` (``step`` alone if it is already below)."""
+    steps = [step]
+    while steps[-1] / FD_SHRINK >= FD_MIN_STEP * (1 - 1e-9):
+        steps.append(steps[-1] / FD_SHRINK)
+    return steps
+
+
+def _checked(o, n, v, p, y0, nominal, run, normalised, step):
+    """The central difference of output ``o`` w.r.t. parameter ``n`` (value ``p``,
+    sensitivity ``v``, nominal value ``y0`` and maximiser ``nominal``): a dict with
+    ``sensitivity``, ``central_difference``, ``relative_difference``, ``step`` (the
+    relative step used), ``maximiser_changed`` (at that step, the smallest, a side's
+    maximum is another peak: ``other`` says which) and ``nominal``."""
+    for h_rel in _fd_steps(step):
+        h = h_rel * abs(p) if p != 0.0 else h_rel
+        rp, rm = run(n, p + h), run(n, p - h)
+        yp, ym = o.true_value(rp), o.true_value(rm)
+        other = [m for m in (o.maximiser(rp), o.maximiser(rm))
+                 if nominal is not None and not _same_peak(m, nominal, h_rel)]
+        # the one-sided differences (yp - y0) / h and (y0 - ym) / h agree within
+        # FD_WARNING, or differ by no more than the plain runs' scatter
+        sides_agree = abs(yp - 2 * y0 + ym) <= max(
+            FD_WARNING * max(abs(yp - y0), abs(y0 - ym)), FD_NOISE * abs(y0))
+        if not other and sides_agree:
+            break
+    cd = (yp - ym) / (2 * h)
+    if normalised:
+        cd = cd * p / y0 if y0 else float("nan")
+    # no effect by either (a command after the peak: round-off of 1e-24 at most)
+    rel = abs(v - cd) / abs(cd) if cd else (0.0 if abs(v) < 1e-9 else float("inf"))
+    return {"sensitivity": v, "central_difference": cd, "relative_difference": rel,
+            "step": h_rel, "maximiser_changed": bool(other), "nominal": nominal,
+            "other": ", ".join(f"coupling {k} at {tk:.3f} s" for k, tk in other)}
+
+
+def _same_peak(peak, nominal, h_rel):
+    """Whether ``peak`` (coupling, time) of a run at p (1 +- h_rel) is the ``nominal``
+    one: the same coupling, its time within :data:`FD_PEAK_SHIFT` h_rel (at least 1 ms)."""
+    return (peak[0] == nominal[0]
+            and abs(peak[1] - nominal[1]) <= max(FD_PEAK_SHIFT * h_rel, 1e-3))

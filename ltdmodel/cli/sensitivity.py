@@ -36,7 +36,7 @@ def add_sensitivity_parser(sub):
     p.add_argument("--method", choices=("auto", "forward", "adjoint"), default="auto",
                    help="forward (one sensitivity system per parameter), adjoint (one "
                    "backward run per output) or auto (forward when there are no more "
-                   "parameters than outputs or a max_* output is a true maximum)")
+                   "parameters than outputs)")
     p.add_argument("--unnormalised", action="store_true",
                    help="dy/dp in SI units instead of d ln y / d ln p")
     p.add_argument("--smooth-max", action="store_true",
@@ -47,7 +47,9 @@ def add_sensitivity_parser(sub):
                    help="KS sharpness of the smooth maximum of the max_* outputs "
                    "(default 200)")
     p.add_argument("--fd-step", type=number(above=0, at_most=0.5), default=None,
-                   help="relative step of the central-difference check (default 0.01)")
+                   help="first relative step of the central-difference check (default "
+                   "0.01; divided by 10, down to 1e-4, while the maximiser changes or the "
+                   "two sides disagree)")
     p.add_argument("--route", help="route TOML file; overrides the consist's route")
     p.add_argument("--catalogue", help="catalogue folder overlaid on the built-in one")
     p.add_argument("--start", choices=("equilibrium", "slack"), default=None,
@@ -131,6 +133,7 @@ def report(r):
     for name, row in r["finite_difference_check"].items():
         for p, c in row.items():
             lines.append(f"  check d {name} / d {p}: {c['sensitivity']:.4g}, central "
-                         f"differences {c['central_difference']:.4g} "
-                         f"({100 * c['relative_difference']:.1f} % apart)")
+                         f"differences {c['central_difference']:.4g} at +-"
+                         f"{100 * c['step']:g} % ({100 * c['relative_difference']:.1f} % "
+                         "apart)")
     return "\n".join(lines)

@@ -142,7 +142,9 @@ def test_sensitivities_match_central_differences_of_plain_runs(consist, capsys):
     assert peak["second_peak"]["relative_gap"] > 0.01 and not peak["one_sided"]
     checks = [c for row in r["finite_difference_check"].values() for c in row.values()]
     assert len(checks) == 3
-    assert set(checks[0]) == {"sensitivity", "central_difference", "relative_difference"}
+    assert set(checks[0]) == {"sensitivity", "central_difference", "relative_difference",
+                              "step", "maximiser_changed"}
+    assert all(min(abs(c["step"] / h - 1) for h in (1e-2, 1e-3, 1e-4)) < 1e-9 for c in checks)
 
     train = Train.from_toml(consist)
 
@@ -169,3 +171,86 @@ def test_sensitivities_match_central_differences_of_plain_runs(consist, capsys):
     assert ks["smooth_maximum"]["max_buff"] == pytest.approx(
         r["smooth_maximum"]["max_buff"], rel=1e-3)
     assert ks["outputs"]["max_buff"] == r["outputs"]["max_buff"]
+
+
+class TwoPeaks:
+    """The largest buff force as the larger of two peaks, F sqrt(c / c0) on coupling 6 at
+    about 19.41 s and (1 - gap) F on coupling 7 at 19.24 s, as a function of a parameter
+    c (d ln F / d ln c = 1/2 while the first is the larger); a plain "run" is its
+    parameter values.  ``below``: the exponent for c < c0 (a kink of the peak itself)."""
+
+    name = "max_buff"
+    F, C0 = 361e3, 2.0
+
+    def __init__(self, gap, below=0.5):
+        self.gap, self.below = gap, below
+
+    def first(self, run):
+        c = run.get("c", self.C0) / self.C0
+        return self.F * c ** (0.5 if c >= 1 else self.below)
+
+    def true_value(self, run):
+        return max(self.first(run), (1 - self.gap) * self.F)
+
+    def maximiser(self, run):
+        c = run.get("c", self.C0) / self.C0
+        return (6, 19.41 + 0.1 * (c - 1)) if self.first(run) >= (1 - self.gap) * self.F \
+            else (7, 19.24)
+
+
+def fd_check(peaks):
+    from types import SimpleNamespace
+
+    from ltdmodel.components.train.sensitivity import FD_STEP, _fd_check
+
+    s = SimpleNamespace(params=["c"], jacobian=np.array([[0.5]]),
+                        values=np.array([peaks.F]))
+    out = {"outputs": {"max_buff": peaks.F}, "parameters": {"c": peaks.C0}, "warnings": []}
+    check = _fd_check([peaks], s, out, True, FD_STEP, 3, {}, lambda values: values)
+    return check["max_buff"]["c"], out["warnings"]
+
+
+def test_the_check_shrinks_its_step_until_the_maximiser_stays():
+    """Peaks 0.17 % apart (as on the sample consist): at +-1 % the maximum passes to the
+    second peak, at +-0.1 % it does not, and there the central difference is the
+    derivative, 1/2."""
+    entry, warnings = fd_check(TwoPeaks(0.0017))
+    assert set(entry) == {"sensitivity", "central_difference", "relative_difference",
+                          "step", "maximiser_changed"}
+    assert entry["step"] == pytest.approx(1e-3)
+    assert entry["maximiser_changed"] is False
+    assert entry["central_difference"] == pytest.approx(
+        (np.sqrt(1.001) - np.sqrt(0.999)) / 0.002, rel=1e-12)
+    assert entry["relative_difference"] < 1e-6
+    assert warnings == []
+
+
+def test_a_maximiser_that_changes_within_the_smallest_step_is_one_sided():
+    """Peaks 1e-5 apart: even at +-0.01 % (FD_MIN_STEP) the maximum passes to the other
+    peak below c0, the central difference is the secant across the kink,
+    (sqrt(1.0001) - (1 - 1e-5)) / 2e-4 = 0.30, and the warnings say so."""
+    entry, warnings = fd_check(TwoPeaks(1e-5))
+    assert entry["step"] == pytest.approx(1e-4)
+    assert entry["maximiser_changed"] is True
+    assert entry["central_difference"] == pytest.approx(
+        (np.sqrt(1.0001) - (1 - 1e-5)) / 2e-4, rel=1e-9)
+    assert warnings == [
+        "finite-difference check: d max_buff / d c: the maximum passes to another peak "
+        "(coupling 7 at 19.240 s) within +-0.01 % of c, the smallest step: the derivative "
+        "is one-sided (that of the peak on coupling 6 at 19.410 s) and the central "
+        "difference is the secant across the kink",
+        "finite-difference check: d max_buff / d c: 0.5 against central differences "
+        f"{entry['central_difference']:.4g} at +-0.01 % (67 % apart): the output is not a "
+        "smooth function of this parameter at that step, or the smooth maximum does not "
+        "follow the true maximum"]
+
+
+def test_one_sided_differences_that_disagree_shrink_the_step():
+    """A kink of the peak itself (d ln F / d ln c = 1/2 above c0, 0.3 below), the
+    maximiser the same: the sides disagree at every step, so the smallest is used and the
+    central difference is their mean, 0.4."""
+    entry, warnings = fd_check(TwoPeaks(0.5, below=0.3))
+    assert entry["step"] == pytest.approx(1e-4)
+    assert entry["maximiser_changed"] is False
+    assert entry["central_difference"] == pytest.approx(0.4, rel=1e-3)
+    assert len(warnings) == 1 and "(25 % apart)" in warnings[0]
