@@ -1,15 +1,17 @@
 """Issue 26's target: the sensitivities of the largest buff force w.r.t. six parameters
 by the adjoint and the forward method agree within 3 %, and the central-difference check
-of the true maximum (plain runs at p (1 +- 1 %), the equilibrium start recomputed) within
-10 %, for every parameter; on two consists:
+of the true maximum (plain runs at p (1 +- h), the equilibrium start recomputed, h from
+1 % shrunk to at least 0.01 % until the maximiser is the same on both sides and the
+one-sided differences agree: components/train/sensitivity.py) within 10 %, for every
+parameter; on two consists:
 
 * ``dp_2p40p1``: the sample distributed-power consist (studies/consists/dp_2p40p1.toml),
   its first ``--t-end`` s (default 60);
 * ``dp_2p100p1p100``: the 2+100+1+100 train of studies/consists/dp_2p100p1p100.toml on
   its graded route, with its schedule replaced by a short one that keeps the two service
   applications (:data:`DP_SCHEDULE`: off power at 1 s, a 50 kPa service application at
-  3 s, release at 18 s, a second at 25 s, 40 s in all) so that the sensitivity runs of
-  204 vehicles stay short on the shared machine.
+  3 s, release at 18 s, a second at 25 s; 32 s in all, the largest buff force at 28.9 s)
+  so that the sensitivity runs of 204 vehicles stay short on the shared machine.
 
 The max_buff sensitivities are those of the true maximum (Danskin's theorem, the default
 of ``ltd sensitivity``); the smooth maximum's value is reported beside it.  An accuracy
@@ -23,6 +25,7 @@ and bench_own_sensitivity_{NAME}.txt.
 import argparse
 import json
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -54,10 +57,10 @@ reduction_kPa = 50.0
 CASES = {
     "dp_2p40p1": {"t_end": 60.0,
                   "params": ["h1", "theta", "gap", "slave_lag", "ramp_rate",
-                             "schedule[2].position"], "fine_check": True},
-    "dp_2p100p1p100": {"t_end": 40.0,
+                             "schedule[2].position"]},
+    "dp_2p100p1p100": {"t_end": 32.0,
                        "params": ["h1", "theta", "gap", "slave_lag", "ramp_rate",
-                                  "brake.commands[2].time"], "fine_check": False},
+                                  "brake.commands[2].time"]},
 }
 
 
@@ -79,15 +82,12 @@ def run_case(name, folder):
     case = CASES[name]
     path = short_dp_consist(folder) if name == "dp_2p100p1p100" else CONSISTS / f"{name}.toml"
     train = consist_train(path)
-    runs = {m: sensitivity(train, ["max_buff"], case["params"], t_end=case["t_end"],
-                           method=m, check=len(case["params"]) if m == "adjoint" else 0)
-            for m in ("forward", "adjoint")}
-    # the same check at a step of 1e-4 (the 43-vehicle consist only: 12 more plain runs):
-    # where the maximiser changes between +-1 %, the 1 % secant is not the derivative
-    fine = (sensitivity(train, ["max_buff"], case["params"], t_end=case["t_end"],
-                        method="adjoint", check=len(case["params"]), fd_step=1e-4
-                        )["finite_difference_check"]["max_buff"]
-            if case["fine_check"] else None)
+    runs = {}
+    for m in ("forward", "adjoint"):
+        tb = time.perf_counter()
+        runs[m] = sensitivity(train, ["max_buff"], case["params"], t_end=case["t_end"],
+                              method=m, check=len(case["params"]) if m == "adjoint" else 0)
+        runs[m]["wall_s"] = time.perf_counter() - tb  # the adjoint's with the check
     fwd, adj = (runs[m]["sensitivities"]["max_buff"] for m in ("forward", "adjoint"))
     check = runs["adjoint"]["finite_difference_check"]["max_buff"]
     a = runs["adjoint"]
@@ -103,22 +103,20 @@ def run_case(name, folder):
              + f", one-sided: {peak['one_sided']}); adjoint {a['stats']}, forward "
              f"{runs['forward']['stats']}",
              f"{'parameter':24s}{'adjoint':>11s}{'forward':>11s}{'adj/fwd':>10s}"
-             f"{'cd 1 %':>11s}{'vs cd':>9s}"
-             + (f"{'cd 0.01 %':>11s}{'vs cd':>9s}" if fine else "")]
+             f"{'c.d.':>11s}{'step':>9s}{'vs cd':>9s}  maximiser changed"]
     ok = True
     for n in fwd:
-        rel = abs(adj[n] - fwd[n]) / max(abs(fwd[n]), 1e-12)
+        rel = _apart(adj[n], fwd[n])
         c = check[n]
         ok = ok and rel <= 0.03 and c["relative_difference"] <= 0.10
         lines.append(f"{n:24s}{adj[n]:11.4g}{fwd[n]:11.4g}{100 * rel:9.2f}%"
-                     f"{c['central_difference']:11.4g}"
-                     f"{100 * c['relative_difference']:8.1f}%"
-                     + (f"{fine[n]['central_difference']:11.4g}"
-                        f"{100 * fine[n]['relative_difference']:8.1f}%" if fine else ""))
+                     f"{c['central_difference']:11.4g}{100 * c['step']:8.2g}%"
+                     f"{100 * c['relative_difference']:8.1f}%  {c['maximiser_changed']}")
     lines.append(f"target (adjoint/forward within 3 %, central differences within 10 %, "
                  f"every parameter): {'met' if ok else 'NOT met'}")
+    lines += [f"warning: {w}" for w in a["warnings"]]
     return lines, {"t_end_s": case["t_end"], "forward": runs["forward"],
-                   "adjoint": a, "check_at_1e-4": fine, "target_met": ok}
+                   "adjoint": a, "target_met": ok}
 
 
 def finite(value):
@@ -139,7 +137,9 @@ DOCS = Path(__file__).resolve().parent.parent / "docs" / "optimisation.md"
 
 
 def _pct(x):
-    return "-" if x is None else f"{100 * x:.1f} %"
+    if x is None:
+        return "-"
+    return f"{100 * x:.2f} %" if 100 * x < 1 else f"{100 * x:.1f} %"
 
 
 def _apart(x, ref):
@@ -154,8 +154,10 @@ def docs_table(results):
     out = []
     for name, r in results.items():
         a, f = r["adjoint"], r["forward"]
-        peak, fine = a["peaks"]["max_buff"], r.get("check_at_1e-4")
+        peak = a["peaks"]["max_buff"]
         second = peak["second_peak"]
+        tol = (f" at reltol {a['stats']['maximum_reltol']:g}" if "maximum_reltol" in a["stats"]
+               else "")
         out.append(
             f"**{name}**, {r['t_end_s']:g} s: true maximum "
             f"{a['outputs']['max_buff'] / 1e3:,.1f} kN at {peak['time_s']:.2f} s on "
@@ -163,35 +165,25 @@ def docs_table(results):
             + (f"second peak {second['value'] / 1e3:,.1f} kN on cpl{second['coupling']} at "
                f"{second['time_s']:.2f} s, {100 * second['relative_gap']:.2f} % below"
                if second else "no second peak")
-            + f" ({'one-sided' if peak['one_sided'] else 'not one-sided'}); IDAS steps: "
-            f"adjoint {a['stats']['nsteps']:,} forward + {a['stats']['nstepsB']:,} backward, "
-            f"forward {f['stats']['nsteps']:,}; target "
+            + f" ({'one-sided' if peak['one_sided'] else 'not one-sided'}); IDAS steps"
+            f"{tol}: adjoint {a['stats']['nsteps']:,} forward + "
+            f"{a['stats']['nstepsB']:,} backward, forward {f['stats']['nsteps']:,}; target "
             f"{'met' if r['target_met'] else 'not met'}.")
         out.append("")
-        head = "| d ln F / d ln p | adjoint | forward | apart | c.d. 1 % | apart |"
-        rule = "|---|---|---|---|---|---|"
-        if fine:
-            head, rule = head + " c.d. 0.01 % | apart |", rule + "---|---|"
-        out += [head, rule]
+        out += ["| d ln F / d ln p | adjoint | forward | apart | c.d. | step | apart | "
+                "maximiser changed |", "|---|---|---|---|---|---|---|---|"]
         fa, ff = a["sensitivities"]["max_buff"], f["sensitivities"]["max_buff"]
         check = a["finite_difference_check"]["max_buff"]
         for n in fa:
-            apart = abs(fa[n] - ff[n]) / max(abs(ff[n]), 1e-12)
             c = check[n]
-            row = (f"| {n} | {fa[n]:.4g} | {ff[n]:.4g} | {_pct(apart)} | "
-                   f"{c['central_difference']:.4g} | {_pct(c['relative_difference'])} |")
-            if fine:
-                row += (f" {fine[n]['central_difference']:.4g} | "
-                        f"{_pct(fine[n]['relative_difference'])} |")
-            out.append(row)
-        worst = [max(_apart(fa[n], ff[n]) for n in fa),
-                 max(_apart(ff[n], check[n]["central_difference"]) for n in fa)]
-        line = (f"\nLargest differences: adjoint to forward {_pct(worst[0])}, forward to "
-                f"c.d. 1 % {_pct(worst[1])}")
-        if fine:
-            worst.append(max(_apart(ff[n], fine[n]["central_difference"]) for n in fa))
-            line += f", forward to c.d. 0.01 % {_pct(worst[2])}"
-        out += [line + ".", ""]
+            out.append(f"| {n} | {fa[n]:.4g} | {ff[n]:.4g} | {_pct(_apart(fa[n], ff[n]))} "
+                       f"| {c['central_difference']:.4g} | {100 * c['step']:g} % | "
+                       f"{_pct(c['relative_difference'])} | "
+                       f"{'yes' if c['maximiser_changed'] else 'no'} |")
+        worst = (max(_apart(fa[n], ff[n]) for n in fa),
+                 max(check[n]["relative_difference"] for n in fa))
+        out += [f"\nLargest differences: adjoint to forward {_pct(worst[0])}, adjoint to "
+                f"central differences {_pct(worst[1])}.", ""]
     return "\n".join(out).strip() + "\n"
 
 
