@@ -500,6 +500,9 @@ def test_maximum_errors_name_the_culprit(two_masses):
     with pytest.raises(ltd.ModelError, match=r"^Maximum: tie_tolerance must be >= 0, "
                        r"got -1$"):
         Maximum("spring.f", tie_tolerance=-1)
+    with pytest.raises(ltd.ModelError, match=r"^Maximum: tolerance_factor must be in "
+                       r"\(0, 1\], got 2$"):
+        Maximum("spring.f", tolerance_factor=2)
     with pytest.raises(ltd.ModelError, match=r"^Maximum\(w\): no output time lies in the "
                        r"window 0.0101:0.0102 s$"):
         sensitivities(model, np.linspace(0, 0.02, 3), Maximum("spring.f", window=(
@@ -582,3 +585,16 @@ def test_adjoint_of_a_true_maximum_at_a_stick_slip_peak():
               for x in (v * (1 + 1e-4), v * (1 - 1e-4))]
         cd.append((ys[0] - ys[1]) / (2e-4 * a.values[0]))
     np.testing.assert_allclose(a.jacobian[0], cd, rtol=2e-2)
+
+
+def test_a_maximum_runs_at_tightened_tolerances(two_masses):
+    """A Maximum's runs use the caller's reltol times its tolerance_factor (0.01 by
+    default), not below 1e-10; a factor of 1 keeps the caller's tolerances."""
+    model = ltd.compile(two_masses())
+    t = np.linspace(0.0, 0.05, 51)
+    for tol, factor, expected in (({}, 0.01, 1e-8), ({"reltol": 1e-9, "abstol": 1e-11},
+                                                     0.01, 1e-10), ({}, 1.0, 1e-6)):
+        out = Maximum("spring.f", absolute=True, label="peak", tolerance_factor=factor)
+        r = sensitivities(model, t, out, ["spring.c"], **tol)
+        assert r.maxima["peak"]["reltol"] == pytest.approx(expected, rel=1e-12)
+        assert r.maxima["peak"]["abstol"] == pytest.approx(expected / 100, rel=1e-12)
