@@ -723,9 +723,11 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     of a :class:`SmoothMax` (401 points if ``t`` has only two).
     ``outputs``: :class:`Final`, :class:`Quadrature`, :class:`SmoothMax`,
     :class:`Maximum` or a name (read as ``Final(name)``), or a list of them.  A Maximum
-    is located on a plain run over ``t`` (``reference``: that run, a Result at the same
-    values and start, when the caller has it; else it is run here) and differentiated
-    as its maximising signal's Final over [t[0], t*] (one more integration each).
+    is located on a plain run over ``t`` at its tightened tolerances (the caller's
+    times its ``tolerance_factor``; ``reference``, a Result at the same values and start
+    and on the grid to use, serves as that run only with ``tolerance_factor=1``) and
+    differentiated as its maximising signal's Final over [t[0], t*] at those tolerances
+    (one more integration each).
     ``values``: name -> value (SI) for any parameter; ``initial``: state -> value, or a
     callable ``values -> {state: value}`` for a start that depends on the parameters
     (a train's equilibrium start, ``Train.equilibrium_start``): the derivatives then
@@ -841,9 +843,9 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
 def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
     """:func:`sensitivities` of outputs among which are Maximum: each its maximiser's
     Final over [t[0], t*] (Danskin), the others in one call; the rows put together.
-    A Maximum's Final runs at its tightened tolerances (:meth:`Maximum` ``tolerance_factor``)
-    and its t* is located on a plain run at the same tolerances (``reference``, the
-    caller's run, serves a factor of 1)."""
+    A Maximum's Final runs at its tightened tolerances (:class:`Maximum`'s
+    ``tolerance_factor``) and its t* is located on a plain run at the same tolerances on
+    ``reference``'s grid (``reference`` itself serves a factor of 1)."""
     names, idx = _selection(model, params)
     options = {k: v for k, v in kw.items() if k not in ("values", "initial", "codegen")}
     grid = (reference.t if reference is not None else
