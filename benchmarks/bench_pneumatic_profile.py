@@ -67,20 +67,36 @@ def newton_matrix(model, xs, p, t, cj):
     return cj * ca.DM.eye(model.nx) - J
 
 
-def _timed_call(f, inputs, repeat):
+def _timed_call(f, inputs, repeat, batches=5):
     """CPU s per evaluation of ``f`` on the numpy ``inputs`` through its C buffer (no
-    Python conversions inside the timed loop)."""
+    Python conversions inside the timed loop): the least of ``batches`` batches of
+    ``repeat`` calls, so that the other sessions of the shared machine count least."""
     buf, ev = f.buffer()
     keep = [np.ascontiguousarray(v, dtype=float) for v in inputs]
     for i, v in enumerate(keep):
-        buf.set_arg(i, memoryview(v))
-    out = np.zeros(f.nnz_out(0))
-    buf.set_res(0, memoryview(out))
+        if v.size:
+            buf.set_arg(i, memoryview(v))
+    outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+    for i, o in enumerate(outs):
+        if o.size:
+            buf.set_res(i, memoryview(o))
     ev()
-    c0 = time.process_time()
-    for _ in range(repeat):
-        ev()
-    return (time.process_time() - c0) / repeat
+    best = float("inf")
+    for _ in range(batches):
+        c0 = time.process_time()
+        for _ in range(repeat):
+            ev()
+        best = min(best, (time.process_time() - c0) / repeat)
+    return best
+
+
+def call_costs(model, xs, t, repeat=200):
+    """us per call of the compiled library's residual (daeF) and Jacobian (jacF) alone at
+    the scaled state ``xs``: the least of five batches (:func:`_timed_call`)."""
+    daeF, jacF = grouped_library_functions(model)
+    args = [np.array([t]), xs, np.zeros(model.nz), model.parameter_vector(), np.zeros(0)]
+    return (1e6 * _timed_call(daeF, args, repeat),
+            1e6 * _timed_call(jacF, args, max(repeat // 4, 10)))
 
 
 def time_linear_solver(M, repeat=REPEAT, columns=41):
@@ -152,6 +168,7 @@ def profile(case, brake, wagons, at):
     M = newton_matrix(model, xs, model.parameter_vector(), float(t[k]), 2.0 / h)
     fact_us, solve_us = time_linear_solver(M)
     kernels = kernel_costs(model, xs, float(t[k]))
+    res_alone, jac_alone = call_costs(model, xs, float(t[k]))
     n = st["nsteps"]
     t_res, t_jac = st.get("t_proc_daeF", 0.0), st.get("t_proc_jacF", 0.0)
     n_res, n_jac = int(st.get("n_call_daeF", 0)), int(st.get("n_call_jacF", 0))
@@ -177,6 +194,7 @@ def profile(case, brake, wagons, at):
                         "lu_factor": 1e6 * lin_fact / n, "lu_solve": 1e6 * lin_solve / n,
                         "idas_rest": 1e6 * rest / n, "total": 1e6 * res.cpu_time / n},
         "kernels": kernels,
+        "residual_alone_us": res_alone, "jacobian_alone_us": jac_alone,
         "kernels_us_per_call": float(np.nansum([r["us_per_call"] for r in kernels])),
     }
 
@@ -199,12 +217,35 @@ def show(r):
         f"factorisation {u['lu_factor']:.0f}, LU solves {u['lu_solve']:.0f}, IDAS rest "
         f"{u['idas_rest']:.0f}; total {u['total']:.0f}")
     say(f"  residual kernels alone: {r['kernels_us_per_call']:.0f} us of the "
-        f"{r['residual_us_each']:.0f} us call (the rest: gathers and copies)")
+        f"{r['residual_us_each']:.0f} us call (the rest: gathers and copies); the residual "
+        f"call alone {r['residual_alone_us']:.0f} us, the Jacobian's "
+        f"{r['jacobian_alone_us']:.0f} us (least of five batches)")
     for q in r["kernels"]:
         if q["us_per_call"] >= 1.0:
             calls = ", ".join(f"{v} {k}" for k, v in sorted(q["calls"].items()))
             say(f"    {q['template']:24s} x{q['n']:<4d} {q['instructions']:5d} instructions, "
                 f"{q['us_per_call']:6.1f} us; per instance {calls}")
+
+
+def markdown_rows(runs):
+    """The rows of docs/architecture.md section 5's table of whole runs (us per step, CPU
+    time), one per run: generated from the committed JSON, test-checked
+    (tests/docs/test_quoted_results.py)."""
+    out = []
+    for r in runs:
+        u = r["us_per_step"]
+        k = r.get("kernels_us_per_call")  # the run before this script timed the kernels
+        kernels = f"{k:.0f}" if k is not None else "-"
+        out.append(
+            f"| {r['case']}, {r['brake']} | {r['nx']:,} | {r['steps']:,} | "
+            f"{r['nre'] / r['steps']:.2f} / {r['nni'] / r['steps']:.2f} / "
+            f"{r['nsetups'] / r['steps']:.3f} | {r['netf']:,} / {r['ncfn']:,} | "
+            f"{r['residual_us_each']:.0f} ({kernels}) | "
+            f"{r['jacobian_us_each']:.0f} | {r['lu_factor_us_each']:.0f} / "
+            f"{r['lu_solve_us_each']:.0f} | {u['residual']:.0f} / {u['jacobian']:.0f} / "
+            f"{u['lu_factor']:.0f} / {u['lu_solve']:.0f} / {u['idas_rest']:.0f} | "
+            f"{u['total']:.0f} | {r['cpu_s']:.2f} |")
+    return out
 
 
 def main():

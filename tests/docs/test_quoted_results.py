@@ -190,6 +190,19 @@ def test_the_pipe_cells_lever_quoted_is_its_committed_run():
             f"{e2['integration_cpu_s']:.1f} s (emergency)") in doc
 
 
+def test_the_pneumatic_profile_table_is_the_committed_runs():
+    """docs/architecture.md section 5's table of where a whole pneumatic run's time goes
+    holds the rows benchmarks/bench_pneumatic_profile.py makes from its committed JSON
+    (before and after the third pass)."""
+    import benchmarks.bench_pneumatic_profile as bench
+
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    for name in ("bench_pneumatic_profile_before", "bench_pneumatic_profile"):
+        runs = json.loads((ROOT / "benchmarks" / "results" / f"{name}.json").read_text())
+        for row in bench.markdown_rows(runs["runs"]):
+            assert row in doc, row
+
+
 def test_the_own_sensitivity_tables_are_the_committed_benchmark():
     """docs/optimisation.md's tables of issue 26's target are generated from
     benchmarks/results/bench_own_sensitivity.json (bench_own_sensitivity.py --write-docs)."""
