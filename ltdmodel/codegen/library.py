@@ -53,7 +53,7 @@ import numpy as np
 from ltdmodel.config import CHUNK, FLAGS, GROUPED_FLAGS, SENSITIVITY_FLAGS, cache_dir
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 13
+LAYOUT = 12
 #: version of the sensitivity libraries' layout, part of their cache key
 SENSITIVITY_LAYOUT = 8
 

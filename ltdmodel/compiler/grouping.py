@@ -523,11 +523,8 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
                     row_pos[row] = w + c * n_out + len(d["outs"]) + r
             nm = f"{kind}_{count[kind]}"
             count[kind] += 1
-            # common subexpressions once (ca.cse merges equal operations on equal
-            # operands, so the values are the same): a component's laws repeat a few
-            # (a pipe's |m| in its friction and its heat transfer)
-            template = ca.Function(f"k_{nm}", [f.sx_in(0)],
-                                   [ca.cse(f.call([f.sx_in(0)])[0])], ["in"], ["out"])
+            template = ca.Function(f"k_{nm}", [f.sx_in(0)], [f.call([f.sx_in(0)])[0]],
+                                   ["in"], ["out"])
             groups.append(Group(nm, template, [d["name"] for d in inst], gather, w, L))
             lv.append(len(groups) - 1)
             w += n_out * len(inst)

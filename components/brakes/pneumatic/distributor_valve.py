@@ -159,11 +159,9 @@ class DistributorValve(Component):
         vent = e * flow(pp, P_ATM, P["vent_valve"], Cd)
         accel = 0.0
         if accelerated_release:  # er -> pipe while the released cylinder is still applied
-            # flow(pe, pp) is -flow(pp, pe) to the bit (the law is odd in p_a - p_b):
-            # written so, it shares the emergency reservoir's charging law's calls
-            accel = -x * step(cyl_gauge - P["accelerated_release_limit"], 5 * w) \
+            accel = x * step(cyl_gauge - P["accelerated_release_limit"], 5 * w) \
                 * opening(pe - pp, CHECK_SPAN, CHECK_SPAN / 10) \
-                * flow(pp, pe, P["accelerated_release_choke"], Cd)
+                * flow(pe, pp, P["accelerated_release_choke"], Cd)
         self.equation(ports["pipe"].m_flow == charge + er_charge + quick + m_qac + vent - accel)
         self.equation(ports["aux"].m_flow == -charge + service + first)
         self.equation(ports["er"].m_flow == -er_charge + er_feed + accel)

@@ -14,36 +14,17 @@ and the orifice flow between two pressures.
 
 import math
 
-import casadi as ca
-
 from ltdmodel.modelling.pneumatic.air import T_AIR
 from ltdmodel.modelling.pneumatic.flow import isentropic_mass_flow
+from ltdmodel.modelling.smooth import softplus
 
 #: Pa: the linear core of every valve's square-root law (the domain's default)
 DP_SMALL = 100.0
 
 
 def opening(y, span, width):
-    """0 for y << 0, y / span between, 1 for y >> span (corners rounded by width):
-    ``(softplus(y, width) - softplus(y - span, width)) / span``, evaluated as one exp and
-    one log1p instead of two each (the valves open and close every step: module docstring).
-
-    In units of ``width``, with ``c = span / (2 width)`` and ``u = y / width - c`` (the
-    middle of the opening at u = 0), the numerator is ``f(u) = ln((1 + e^(u + c)) / (1 +
-    e^(u - c)))``, and ``f(u) = 2c - f(-u)`` (the opening is symmetric about its middle).
-    For ``s <= 0``, ``f(s) = log1p(e^s (e^c - e^-c) / (1 + e^s e^-c))`` (no overflow); so
-    ``s = -|u|`` and ``f = f(s)`` below the middle, ``2c - f(s)`` above, the one analytic
-    function (the two selects on the sign of u, not fabs and sign, whose derivatives vanish
-    at u = 0, keep its derivative there).  ``e^c`` and ``e^-c`` depend on the span and width
-    only (parameters: computed once, outside the kernels' loops); ``c`` must stay below ~700
-    (e^c finite): span < 1,400 widths."""
-    c = span / (2.0 * width)
-    u = y / width - c
-    below = u <= 0
-    s = ca.if_else(below, u, -u)
-    E = ca.exp(s)
-    f = ca.log1p(E * (ca.exp(c) - ca.exp(-c)) / (1.0 + E * ca.exp(-c)))
-    return ca.if_else(below, f, 2.0 * c - f) * width / span
+    """0 for y << 0, y / span between, 1 for y >> span (corners rounded by width)."""
+    return (softplus(y, width) - softplus(y - span, width)) / span
 
 
 def latch_rate(up, down, x, rate, hold=1.0):

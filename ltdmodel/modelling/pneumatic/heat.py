@@ -30,31 +30,16 @@ NU_LAMINAR = 3.66
 RE_LAMINAR, RE_TURBULENT = 2300.0, 1e4
 
 
-#: the weight's slope in ln Re: w = 1 / (1 + exp(-BETA ln(Re / Re_m))), the module's tanh form
-BETA = 6.0 / math.log(RE_TURBULENT / math.sqrt(RE_LAMINAR * RE_TURBULENT))
-
-
 def turbulent_weight(Re):
     """The smooth weight of the turbulent law, 0 in laminar and 1 in turbulent flow."""
-    return _weight(ca.log(Re))
-
-
-def _weight(ln_Re):
-    """``(1 + tanh(3 ln(Re / Re_m) / ln(10^4 / Re_m))) / 2`` written as the logistic
-    ``1 / (1 + exp(-BETA (ln Re - ln Re_m)))`` (the same function: (1 + tanh z) / 2 = 1 /
-    (1 + e^(-2z))), so that one ln Re serves it and Re^0.8 (nusselt_number)."""
-    ln_Re_m = 0.5 * math.log(RE_LAMINAR * RE_TURBULENT)
-    return 1.0 / (1.0 + ca.exp(-BETA * (ln_Re - ln_Re_m)))
+    Re_m = math.sqrt(RE_LAMINAR * RE_TURBULENT)
+    return 0.5 * (1.0 + ca.tanh(3.0 * ca.log(Re / Re_m) / math.log(RE_TURBULENT / Re_m)))
 
 
 def nusselt_number(Re, Pr=PR_AIR):
-    """Nusselt number of a round pipe, laminar 3.66 to Dittus-Boelter (module docstring):
-    ``(1 - w) 3.66 + w 0.023 Re^0.8 Pr^0.4``, from one log and two exp per call (Re^0.8 =
-    exp(0.8 ln Re); the weight as in :func:`_weight`) instead of a log, a tanh and a pow;
-    the same values to rounding (tests/modelling/test_pneumatic.py)."""
-    ln_Re = ca.log(Re)
-    w = _weight(ln_Re)
-    return NU_LAMINAR + w * (0.023 * Pr ** 0.4 * ca.exp(0.8 * ln_Re) - NU_LAMINAR)
+    """Nusselt number of a round pipe, laminar 3.66 to Dittus-Boelter (module docstring)."""
+    w = turbulent_weight(Re)
+    return (1.0 - w) * NU_LAMINAR + w * 0.023 * Re ** 0.8 * Pr ** 0.4
 
 
 def heat_transfer_coefficient(Re, D, k=K_AIR, Pr=PR_AIR):
