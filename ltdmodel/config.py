@@ -144,9 +144,14 @@ OUTPUT_THREADS = 2
 #: value takes ~100 bytes, so 1,024 rows of 88 columns ~9 MB
 CSV_ROWS = 1024
 #: processes that make a run's CSV text and its figures at once (this one and forked
-#: children, ltdmodel.solvers.forked; 1: all here), while the load average leaves a core
-#: idle (``forked.default_workers``)
+#: children, ltdmodel.solvers.forked; 1: all here), while a core is idle
+#: (``forked.default_workers``)
 OUTPUT_WORKERS = 2
+#: cores: the machine's idle time during the run's integration (Linux /proc/stat, since
+#: ``forked.mark_idle``; else the load average) at or above which a second process is
+#: used: the run's own process keeps one core busy, and matplotlib's import (~0.5 s of CPU
+#: on the other while a short run integrates) part of the second
+IDLE_CORE = 0.3
 #: selection functions (the expressions of a list of names) kept per model, most recent
 OUTPUT_FUNCTIONS = 32
 #: names written together when ``Result.to_npz`` streams its arrays into the file

@@ -36,7 +36,7 @@ from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - fo
 
 import ltdmodel as ltd
 from ltdmodel.errors import ModelError
-from ltdmodel.solvers.forked import default_workers, in_forks
+from ltdmodel.solvers.forked import default_workers, in_forks, mark_idle
 from ltdmodel.solvers.timing import run_times
 
 
@@ -99,6 +99,7 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
     build = _time.perf_counter() - tb
     if figures:
         preload_figures()
+    mark_idle()  # how idle the machine is while this integrates: forked.default_workers
     res = train.simulate(t_end, dt=dt, progress=progress, **options)
     tp = _time.perf_counter()
     summary = summarise(train, res)
@@ -202,6 +203,13 @@ def preload_figures():
         thread.start()
 
 
+def figures_ready():
+    """Wait for :func:`preload_figures`'s import (before forking: a child must not inherit
+    a thread holding the import lock)."""
+    for thread in _PRELOAD:
+        thread.join()
+
+
 def _import_pyplot():
     try:
         import matplotlib
@@ -219,8 +227,7 @@ def plots(train, res, summary, out, workers=None):
     drawn by ``workers`` processes at once (default ``default_workers()``: this one and a
     forked child while a core is idle, ltdmodel.solvers.forked), each figure whole in one
     of them."""
-    for thread in _PRELOAD:  # matplotlib imported during the run
-        thread.join()
+    figures_ready()  # matplotlib imported during the run
     import matplotlib
 
     matplotlib.use("Agg")

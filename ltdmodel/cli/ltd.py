@@ -25,6 +25,7 @@ from ltdmodel.cli.study import compare, number, output_grid_error
 from ltdmodel.cli.sweep import add_sweep_parser, check_sweep_arguments, run_sweep, split_argv
 from ltdmodel.errors import ModelError, SimulationError
 from ltdmodel.files import read_text
+from ltdmodel.solvers.forked import default_workers, in_forks
 from ltdmodel.solvers.timing import run_times
 
 
@@ -212,14 +213,17 @@ def _check_simulate_arguments(p, args):
 
 
 def _simulate(args):
-    """Run the consist, then keep what was computed before any figure is drawn: the CSV,
-    OUT/summary.json beside the figures and (without --json) the text report; a figure
-    that fails is a warning (on stderr and in the summary), never the end of the run."""
+    """Run the consist, then keep what was computed whatever a figure does: the CSV,
+    OUT/summary.json beside the figures and (without --json) the text report are written
+    by this process, before the figures or, with a core idle, while a forked child draws
+    them; a figure that fails is a warning (on stderr and in the summary), never the end
+    of the run."""
     from pathlib import Path
 
     t0 = time.perf_counter()
-    lean_names, plots, run_consist = (getattr(registry.consist_runner(), n) for n in (
-        "lean_names", "plots", "run_consist"))
+    lean_names, plots, run_consist, figures_ready = (
+        getattr(registry.consist_runner(), n)
+        for n in ("lean_names", "plots", "run_consist", "figures_ready"))
 
     try:
         train, res, summary = run_consist(args.consist, t_end=args.t_end, dt=args.dt,
@@ -230,23 +234,47 @@ def _simulate(args):
         print(f"ltd simulate: error: {err}", file=sys.stderr)
         return 2
     tp, post = time.perf_counter(), summary["postprocess_time_s"]
-    if args.csv:
-        try:
-            res.to_csv(args.csv, None if args.all else lean_names(train))
-            summary["csv"] = args.csv
-        except OSError as err:
-            summary["warnings"].append(f"csv: {args.csv} was not written: {err}")
     summary["figures"] = []
     folder = None if args.no_plots else Path(args.out or f"ltd-output/{train.name}")
-    if folder is not None:
-        _write_summary(folder, _timed(summary, post, tp, t0))
-    if not args.json:
-        print(_report(_timed(summary, post, tp, t0)), flush=True)
-    if folder is not None:
-        known = len(summary["warnings"])
-        summary["figures"] = plots(train, res, summary, folder)
+
+    def files():
+        """The CSV, OUT/summary.json and the report: this process's work."""
+        if args.csv:
+            try:
+                res.to_csv(args.csv, None if args.all else lean_names(train),
+                           workers=1 if overlap else None)
+                summary["csv"] = args.csv
+            except OSError as err:
+                summary["warnings"].append(f"csv: {args.csv} was not written: {err}")
+        if folder is not None:
+            _write_summary(folder, _timed(summary, post, tp, t0))
         if not args.json:
-            for w in summary["warnings"][known:]:
+            print(_report(_timed(summary, post, tp, t0)), flush=True)
+
+    def figures():
+        """The figures and their warnings (drawn on a copy of the summary)."""
+        drawn = dict(summary, warnings=[])
+        paths = plots(train, res, drawn, folder, workers=1 if overlap else None)
+        return paths, drawn["warnings"]
+
+    # with a core idle, a forked child draws the figures while this process writes the
+    # files: a figure that fails, even by killing its process, cannot lose them (without
+    # a fork, in_forks runs the two here, the files first)
+    overlap = bool(args.csv) and folder is not None and default_workers() > 1
+    if overlap:
+        figures_ready()  # the matplotlib import's thread ends before the fork
+    tasks = [files] + ([figures] if folder is not None else [])
+    done = in_forks(tasks, 2 if overlap else 1)
+    if isinstance(done[0], Exception):
+        raise done[0]
+    if folder is not None:
+        drawn = done[1]
+        if isinstance(drawn, Exception):
+            drawn = ([], [f"figures: none was drawn: {type(drawn).__name__}: {drawn}"])
+        summary["figures"], warned = drawn
+        summary["warnings"].extend(warned)
+        if not args.json:
+            for w in warned:
                 print(f"warning: {w}", file=sys.stderr)
             for f in summary["figures"]:
                 print(f"figure: {f}")

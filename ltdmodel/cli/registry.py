@@ -37,7 +37,7 @@ def study_arguments(name, argv=()):
 
 def consist_runner():
     """The component library's consist runner (components/train/run.py): ``run_consist``,
-    ``plots``, ``lean_names``, ``ConsistTarget``."""
+    ``plots``, ``figures_ready``, ``lean_names``, ``ConsistTarget``."""
     from ltdmodel.components.train import run
 
     return run

@@ -12,16 +12,18 @@ Forking is used only where it is safe: with ``os.fork`` (POSIX), no other Python
 running (a child would inherit a lock it holds), more than one task and one worker; else
 the tasks run here, one after the other, with the same results.  And a second process
 pays only on a core nobody else uses: :func:`default_workers` (what the CSV and the
-figures use unless told) is OUTPUT_WORKERS only while the load average leaves a core
-idle, else 1 (measured on a loaded 2-core machine, two processes took 1.1x the time of
-one: benchmarks/results/bench_outputs_a.txt).
+figures use unless told) is OUTPUT_WORKERS only if the machine had a core's worth of idle
+time (IDLE_CORE) while the run integrated (:func:`mark_idle`; the load average where there
+is no mark), else 1 (measured on a loaded 2-core machine, two processes took 1.1x the time
+of one: benchmarks/results/bench_outputs_a.txt; the 1-minute load average still counts a
+run that just ended, which is why the integration's own idle time is the measure).
 """
 
 import os
 import pickle
 import threading
 
-from ltdmodel.config import OUTPUT_WORKERS
+from ltdmodel.config import IDLE_CORE, OUTPUT_WORKERS
 
 
 def can_fork():
@@ -29,13 +31,42 @@ def can_fork():
     return hasattr(os, "fork") and threading.active_count() == 1
 
 
-def default_workers():
-    """OUTPUT_WORKERS if the 1-minute load average leaves at least one core idle, else 1."""
+#: the machine's CPU times when :func:`mark_idle` was called (an empty list: never)
+_MARK = []
+
+
+def cpu_times():
+    """(idle, total) CPU time of the whole machine, in clock ticks, from Linux's
+    /proc/stat (idle and iowait count as idle); None where there is no /proc/stat."""
     try:
-        idle = (os.cpu_count() or 1) - os.getloadavg()[0]
+        with open("/proc/stat") as fh:
+            ticks = [int(v) for v in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return ticks[3] + ticks[4], sum(ticks[:8])
+
+
+def mark_idle():
+    """Start measuring the machine's idle time (the run calls this before integrating)."""
+    _MARK[:] = [cpu_times()]
+
+
+def idle_cores():
+    """Cores idle on average since :func:`mark_idle` (Linux /proc/stat); without a mark or
+    /proc/stat: the cores the 1-minute load average leaves (0 if there is none either)."""
+    now = cpu_times()
+    if _MARK and _MARK[0] is not None and now is not None and now[1] > _MARK[0][1]:
+        idle, total = now[0] - _MARK[0][0], now[1] - _MARK[0][1]
+        return (os.cpu_count() or 1) * idle / total
+    try:
+        return (os.cpu_count() or 1) - os.getloadavg()[0]
     except OSError:  # no load average here
-        idle = 0.0
-    return OUTPUT_WORKERS if idle >= 1.0 else 1
+        return 0.0
+
+
+def default_workers():
+    """OUTPUT_WORKERS if at least IDLE_CORE cores were idle (:func:`idle_cores`), else 1."""
+    return OUTPUT_WORKERS if idle_cores() >= IDLE_CORE else 1
 
 
 def _run(task):

@@ -22,6 +22,7 @@ from ltdmodel.components.train.spec import VehicleSpec
 from ltdmodel.components.train.train import Train
 from ltdmodel.components.vehicles.track import Track
 
+from ltdmodel.cli import ltd as ltd_cli
 from ltdmodel.cli.ltd import main
 from ltdmodel.errors import ModelError
 from ltdmodel.solvers.sweep import SweepResult
@@ -142,6 +143,10 @@ def test_a_failing_figure_is_a_warning_and_nothing_computed_is_lost(braked, caps
 
     monkeypatch.setattr(run_mod, "_envelope", first_figure)
     monkeypatch.setattr(run_mod, "_speeds", broken)
+    # one process: files first, then figures (with a core idle a forked child draws them
+    # meanwhile instead: tests/cli/test_simulate_overlap.py)
+    monkeypatch.setattr(ltd_cli, "default_workers", lambda: 1)
+    monkeypatch.setattr(run_mod, "default_workers", lambda: 1)
     r, err = simulate_json([str(braked), "--t-end", "8", "--out", str(out), "--csv",
                             str(csv_path)], capsys)
     message = "figure: speed.png (speeds) was not drawn: RuntimeError: no display"

@@ -299,3 +299,22 @@ def test_a_csv_part_whose_worker_failed_is_written_here(run, tmp_path, monkeypat
     monkeypatch.setattr(result_mod, "in_forks", a_worker_dies)
     res.to_csv(tmp_path / "two.csv", names, workers=2)
     assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
+
+
+def test_idle_cores_since_the_mark_count_this_process_busy():
+    """forked.idle_cores: the machine's idle time since mark_idle; a core this process
+    keeps busy is not idle (Linux /proc/stat), and the measure stays within [0, cores]."""
+    import os
+    import time
+
+    from ltdmodel.solvers import forked
+
+    if forked.cpu_times() is None:
+        pytest.skip("no /proc/stat on this system")
+    forked.mark_idle()
+    end = time.perf_counter() + 0.3
+    while time.perf_counter() < end:  # one core busy
+        pass
+    idle = forked.idle_cores()
+    cores = os.cpu_count() or 1
+    assert 0.0 <= idle <= cores - 0.5, idle
