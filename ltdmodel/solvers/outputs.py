@@ -26,6 +26,7 @@ them so), and :meth:`Selection.evaluate` gathers them into one array of the name
 the times.
 """
 
+import functools
 import threading
 from collections import OrderedDict, deque
 from concurrent.futures import ThreadPoolExecutor
@@ -40,6 +41,7 @@ from ltdmodel.config import (
     OUTPUT_THREADS,
     OUTPUT_VERIFY_TIMES,
 )
+from ltdmodel.solvers.forked import default_workers, in_forks
 from ltdmodel.solvers.vectorised import Program
 
 #: numpy programs of recent selection functions: (id(model), names) -> (Function, Program)
@@ -288,9 +290,31 @@ class Selection:
             yield a, b, Y
             a = b
 
-    def evaluate(self, res):
-        """The names' values over all of ``res.t``: an array (len(names), len(t))."""
-        Y = np.empty((len(self.names), res.t.size))
-        for a, b, C in self.chunks(res):
-            Y[:, a:b] = C
+    def evaluate(self, res, workers=None):
+        """The names' values over all of ``res.t``: an array (len(names), len(t)).  With
+        ``workers`` 2 (default ``forked.default_workers()``: while a core is idle) and at
+        least two chunks of numpy work, the second half of the times is evaluated by a
+        forked child at once (ltdmodel.solvers.forked; the same values: each process runs
+        the same program, checked against the VM on its first chunk)."""
+        n = res.t.size
+        Y = np.empty((len(self.names), n))
+        self._prepare(n)  # the program built once, before any fork
+        halves = [(0, n)]
+        if self.expressions and self.backend != "VM" and n >= 2 * self.chunk and (
+                default_workers() if workers is None else workers) > 1:
+            m = (n // 2 // self.chunk) * self.chunk
+            halves = [(0, m), (m, n)]
+
+        def part(a, b):
+            out = Y if len(halves) == 1 else np.empty((len(self.names), b - a))
+            for c, d, C in self.chunks(res, a, b):
+                out[:, c - a:d - a] = C
+            return None if len(halves) == 1 else out
+
+        done = in_forks([functools.partial(part, a, b) for a, b in halves], len(halves))
+        for (a, b), values in zip(halves, done):
+            if isinstance(values, Exception):  # a child that failed: its half here
+                values = part(a, b)
+            if values is not None:
+                Y[:, a:b] = values
         return Y

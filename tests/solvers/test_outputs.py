@@ -318,3 +318,36 @@ def test_idle_cores_since_the_mark_count_this_process_busy():
     idle = forked.idle_cores()
     cores = os.cpu_count() or 1
     assert 0.0 <= idle <= cores - 0.5, idle
+
+
+@pytest.mark.parametrize("backend", ["numpy", "VM"])
+def test_an_evaluation_split_over_two_processes_gives_the_same_values(run, monkeypatch,
+                                                                       backend):
+    """Selection.evaluate(workers=2): the second half of the times evaluated by a forked
+    child (when this process may fork) is bit for bit one process's evaluation; the VM
+    path is not split; a child that fails leaves its half to this process."""
+    from ltdmodel.solvers import forked
+    from ltdmodel.solvers import outputs as outputs_mod
+
+    train, res = run
+    names = ["veh1.v", "veh2.rear.f"] + train.coupling_force_names() + ["power_traction"]
+    one = Selection(res.model, names, chunk=16, backend=backend).evaluate(res, workers=1)
+    calls = []
+    real = outputs_mod.in_forks
+
+    def counted(tasks, workers):
+        calls.append((len(tasks), workers, forked.can_fork()))
+        return real(tasks, workers)
+
+    monkeypatch.setattr(outputs_mod, "in_forks", counted)
+    two = Selection(res.model, names, chunk=16, backend=backend).evaluate(res, workers=2)
+    assert np.array_equal(one, two, equal_nan=True)
+    assert calls[-1][:2] == ((2, 2) if backend == "numpy" else (1, 1))
+
+    def child_fails(tasks, workers):
+        done = real(tasks, workers)
+        return done[:1] + [RuntimeError("worker process 1 failed")] * (len(done) - 1)
+
+    monkeypatch.setattr(outputs_mod, "in_forks", child_fails)
+    again = Selection(res.model, names, chunk=16, backend=backend).evaluate(res, workers=2)
+    assert np.array_equal(one, again, equal_nan=True)
