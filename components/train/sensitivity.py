@@ -41,8 +41,16 @@ import re
 import numpy as np
 
 import ltdmodel as ltd
+from ltdmodel.config import MAXIMUM_TOLERANCE_FACTOR
 from ltdmodel.errors import ModelError
-from ltdmodel.solvers.sensitivity import Final, Maximum, Quadrature, SmoothMax, sensitivities
+from ltdmodel.solvers.sensitivity import (
+    Final,
+    Maximum,
+    Quadrature,
+    SmoothMax,
+    sensitivities,
+    tightened,
+)
 
 #: KS sharpness of the max_* outputs (docs/optimisation.md, "Choosing the sharpness")
 SHARPNESS = 200.0
@@ -298,11 +306,22 @@ def _start(train):
     return train.equilibrium_start if train.equilibrium is not None else None
 
 
-def _plain_run(train, model, t, values):
+def _plain_run(train, model, t, values, tolerances=TOLERANCES):
     start = _start(train)
     initial = start(values) if start is not None and values else None
     return ltd.simulate(model, t, params=values, initial=initial, progress=False,
-                        **TOLERANCES)
+                        **tolerances)
+
+
+def check_tolerances(items, smooth_max):
+    """IDAS options of the check's plain runs: those of a true maximum's own runs
+    (TOLERANCES tightened by MAXIMUM_TOLERANCE_FACTOR, ltdmodel.solvers.sensitivity) when
+    a true maximum is checked, else TOLERANCES: at reltol 1e-6 two plain runs' maxima
+    differ by up to 2e-6 of themselves, as much as a 0.01 % step moves a weak one
+    (docs/optimisation.md, "The central-difference check")."""
+    if smooth_max or not any(isinstance(o, _Peak) for o in items):
+        return TOLERANCES
+    return tightened(TOLERANCES, MAXIMUM_TOLERANCE_FACTOR)
 
 
 def sensitivity(train, outputs, params, *, t_end, dt=0.01, method="auto",
@@ -322,7 +341,8 @@ def sensitivity(train, outputs, params, *, t_end, dt=0.01, method="auto",
     ``check`` largest sensitivities (central differences of plain runs at p (1 +- step),
     the true values, the start recomputed; the step from ``fd_step`` shrunk while the
     maximiser changes or the sides disagree: :func:`_checked`), ``warnings`` and
-    ``stats`` (``maximum_reltol``: the tolerance of the true maxima's runs)."""
+    ``stats`` (``maximum_reltol``: the tolerance of the true maxima's runs;
+    ``check_reltol``: that of the check's plain runs, :func:`check_tolerances`)."""
     if not t_end > 0:
         raise ModelError(f"t_end must be positive, got {t_end}")
     model = ltd.compile(train)
@@ -367,9 +387,13 @@ def sensitivity(train, outputs, params, *, t_end, dt=0.01, method="auto",
         out["warnings"].append(
             f"adjoint: {s.stats['nstepsB']} backward steps against {s.stats['nsteps']} "
             "forward: the smooth maximum's gradient is not resolved; use --method forward")
+    tolerances = check_tolerances(items, smooth_max)
+    reference = base if tolerances is TOLERANCES else _plain_run(train, model, t, {},
+                                                                 tolerances)
+    out["stats"]["check_reltol"] = tolerances["reltol"]
     out["finite_difference_check"] = _fd_check(
-        items, s, out, normalised, fd_step, check, base,
-        lambda values: _plain_run(train, model, t, values))
+        items, s, out, normalised, fd_step, check, reference,
+        lambda values: _plain_run(train, model, t, values, tolerances))
     return out
 
 
@@ -378,7 +402,8 @@ def _fd_check(items, s, out, normalised, step, count, base, plain):
     (normalised: compared as d ln y / d ln p; else dy/dp), each at the largest step of
     :func:`_fd_steps` at which the maximiser is the nominal run's on both sides and the two
     one-sided differences agree (:func:`_checked`).  ``out``: the result so far (its
-    ``outputs``, ``parameters`` and ``warnings``); ``base``: the nominal plain run;
+    ``parameters`` and ``warnings``); ``base``: the nominal plain run (at the check's
+    tolerances: its outputs are the check's y0);
     ``plain(values)``: a plain run at the parameter values ``values`` (name -> value)."""
     p0 = out["parameters"]
     pairs = []
@@ -402,7 +427,7 @@ def _fd_check(items, s, out, normalised, step, count, base, plain):
 
     for _, o, n, v in pairs[:count]:
         p = float(p0[n])
-        y0 = out["outputs"][o.name]
+        y0 = o.true_value(base)
         entry = _checked(o, n, v, p, y0, o.maximiser(base), run, normalised, step)
         check.setdefault(o.name, {})[n] = {k: entry[k] for k in (
             "sensitivity", "central_difference", "relative_difference", "step",

@@ -876,7 +876,7 @@ def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
 
     def plain_run(factor):
         if factor not in located:
-            tight = _tightened(options, factor)
+            tight = tightened(options, factor)
             if reference is not None and tight == options:
                 located[factor] = reference
             else:
@@ -913,7 +913,7 @@ def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
             # a maximum at the start is the start's value: IDAS needs an interval
             t_star = max(pk["time"], t0 + 1e-9 * (t[-1] - t0))
             final = o._final(pk["signal"], abs(pk["value"]) or 1.0)
-            tight = _tightened(options, o.tolerance_factor)
+            tight = tightened(options, o.tolerance_factor)
             add(sensitivities(model, [t0, t_star], final, names, method=method,
                               **dict(kw, **tight)))
             pk["reltol"] = float(tight.get("reltol", SOLVER_DEFAULTS["reltol"]))
@@ -929,7 +929,7 @@ def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
                          stats=stats, maxima=maxima)
 
 
-def _tightened(options, factor):
+def tightened(options, factor):
     """IDAS ``options`` of a Maximum's runs: reltol and abstol (and ``abstolv``) times
     ``factor``, reltol not below :data:`MAXIMUM_RELTOL_MIN`, and the step budget times
     :data:`MAXIMUM_STEP_BUDGET_FACTOR`; ``options`` itself when nothing tightens."""

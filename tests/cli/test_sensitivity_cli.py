@@ -145,6 +145,8 @@ def test_sensitivities_match_central_differences_of_plain_runs(consist, capsys):
     assert set(checks[0]) == {"sensitivity", "central_difference", "relative_difference",
                               "step", "maximiser_changed"}
     assert all(min(abs(c["step"] / h - 1) for h in (1e-2, 1e-3, 1e-4)) < 1e-9 for c in checks)
+    # the check's plain runs at a true maximum's own tightened tolerances
+    assert r["stats"]["check_reltol"] == pytest.approx(TOLERANCES["reltol"] * 1e-2)
 
     train = Train.from_toml(consist)
 
@@ -171,6 +173,7 @@ def test_sensitivities_match_central_differences_of_plain_runs(consist, capsys):
     assert ks["smooth_maximum"]["max_buff"] == pytest.approx(
         r["smooth_maximum"]["max_buff"], rel=1e-3)
     assert ks["outputs"]["max_buff"] == r["outputs"]["max_buff"]
+    assert ks["stats"]["check_reltol"] == TOLERANCES["reltol"]
 
 
 class TwoPeaks:
