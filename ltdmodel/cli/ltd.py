@@ -43,29 +43,8 @@ def main(argv=None):
     sweep = add_sweep_parser(sub)
     sens = add_sensitivity_parser(sub)
     opt = add_optimise_parser(sub)
-    run = sub.add_parser("run", help="run a study: ltd run NAME --help")
-    studies = run.add_subparsers(dest="study", required=True, metavar="NAME")
-    loaded, parsers = {}, {}
     argv = sys.argv[1:] if argv is None else list(argv)
-    # a study's module is imported only when it is run (or `ltd run` lists them all):
-    # importing every study costs ~0.4 s (identify-gear imports scipy.optimize)
-    wanted = argv[1] if len(argv) >= 2 and argv[0] == "run" else None
-    load_all = bool(argv) and argv[0] == "run" and wanted is None
-    for name, ep in sorted(eps.items()):
-        if name != wanted and not load_all:
-            studies.add_parser(name)
-            continue
-        study = ep.load()
-        loaded[name] = study
-        p = parsers[name] = studies.add_parser(name, help=study.help, description=study.help)
-        study.add_arguments(p)
-        p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
-        p.add_argument("--out", default=f"ltd-output/{name}", help="folder for figures "
-                       f"(default ltd-output/{name}/)")
-        p.add_argument("--no-plots", action="store_true", help="skip the figures")
-        p.add_argument("--compare", metavar="FILE", help="compare the result with a JSON "
-                       "file (docs/results/) within the study's tolerances; exit status 1 "
-                       "outside them")
+    loaded, parsers = _add_study_parsers(sub, eps, argv)
     argv, study_args = split_argv(argv)
     try:  # bad arguments: a usage message naming the option, exit status 2, nothing built
         args = parser.parse_args(argv)
@@ -96,7 +75,39 @@ def main(argv=None):
         for name, ep in sorted(eps.items()):
             print(f"{name:20s} {ep.load().help}")
         return 0
-    study = loaded[args.study]
+    return _run_study(args, loaded[args.study])
+
+
+def _add_study_parsers(sub, eps, argv):
+    """``ltd run NAME``'s parsers: (the loaded study modules, their parsers) by name.  A
+    study's module is imported only when it is run (or `ltd run` lists them all):
+    importing every study costs ~0.4 s (identify-gear imports scipy.optimize)."""
+    run = sub.add_parser("run", help="run a study: ltd run NAME --help")
+    studies = run.add_subparsers(dest="study", required=True, metavar="NAME")
+    loaded, parsers = {}, {}
+    wanted = argv[1] if len(argv) >= 2 and argv[0] == "run" else None
+    load_all = bool(argv) and argv[0] == "run" and wanted is None
+    for name, ep in sorted(eps.items()):
+        if name != wanted and not load_all:
+            studies.add_parser(name)
+            continue
+        study = ep.load()
+        loaded[name] = study
+        p = parsers[name] = studies.add_parser(name, help=study.help, description=study.help)
+        study.add_arguments(p)
+        p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+        p.add_argument("--out", default=f"ltd-output/{name}", help="folder for figures "
+                       f"(default ltd-output/{name}/)")
+        p.add_argument("--no-plots", action="store_true", help="skip the figures")
+        p.add_argument("--compare", metavar="FILE", help="compare the result with a JSON "
+                       "file (docs/results/) within the study's tolerances; exit status 1 "
+                       "outside them")
+    return loaded, parsers
+
+
+def _run_study(args, study):
+    """``ltd run NAME``: the study's run, its report or JSON, and --compare; the exit
+    status."""
     reference = None
     if args.compare:
         reference = _reference(args.study, study, args.compare)
@@ -137,7 +148,6 @@ def main(argv=None):
                   "tolerances", file=sys.stderr)
             status = 1
     return status
-
 
 def _study_times(data, total):
     """The run times of a study's JSON (ltdmodel.solvers.timing): build and integration are
