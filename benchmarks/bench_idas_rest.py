@@ -1,0 +1,416 @@
+"""Issue 22: where a pneumatic step's time goes besides the residual, natively, and what the
+integrator's settings and the layout of the unknowns could cut.
+
+    PYTHONPATH=. python benchmarks/bench_idas_rest.py [--window S] [--parts profile,outputs,
+        options,ordering] [--rounds N] [--out PATH]
+
+The 212-vehicle emergency stop with ``brake="pneumatic"`` (``ltd run emergency-braking
+--brake pneumatic``: the study's train, its 10 ms grid and ``rigs.TOLERANCES``), the
+first ``--window`` seconds (default 20) from the command, the model from the whole-model
+cache as ``ltd run`` loads it.  CPU time of this process; the machine is shared, so the
+load average is printed beside every run.  Parts:
+
+* ``profile``: one run sampled by ``perf record --call-graph dwarf`` (perf attached to
+  this process after the integrator is built, so only the integration is sampled); each
+  sample's call stack is put into one part of a step (residual, Jacobian, the Newton
+  matrix, csparse's factorisation and solves, IDAS's own work, CasADi's integrator;
+  :data:`PARTS`), and its share times the run's CPU time per step gives us per step;
+  then the shared objects and their heaviest symbols (self time).  perf's sampling adds
+  its own cost to the run (the unprofiled run before it is printed for comparison).
+* ``outputs``: the same window on the study's 10 ms grid and on every tenth of its times,
+  alternated:
+  IDAS interpolates its output times without stopping at them, so the two runs must take
+  the same steps and agree to the bit at the common times; the CPU difference is the
+  output handling's cost per output time.
+* ``options``: CasADi's IDAS options that change how IDAS steps (``max_multistep_order``,
+  ``nonlin_conv_coeff``, ``cj_scaling``), each run beside the current setting, ``--rounds``
+  times alternated: steps, residual evaluations, Newton iterations, setups, CPU, and how
+  far the window's end state is from the current setting's (scaled states) and its
+  largest coupler force.  A setting that moves the trajectory moves the validated
+  pneumatic results (docs/results/pneumatic_brake.json) by the solver's scatter.
+* ``ordering``: the Newton matrix ``cj I - J`` at the window's end state, csparse's
+  natural-order LU fill (L + U, scipy's ``splu`` with the natural order and the diagonal
+  pivots, as csparse's small pivot tolerance keeps them) and its factorisation and solve
+  timed alone (``bench_pneumatic_profile.time_linear_solver``) in the compiler's layout,
+  in the fill-reducing orderings scipy has, and in the best order of a wagon's states
+  repeated along the train (a greedy search over moves of one state within the block).
+
+Writes ``--out``.txt and .json (default benchmarks/results/bench_idas_rest).
+"""
+
+import argparse
+import collections
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+sys.path.insert(0, str(Path(__file__).parent))
+import bench_pneumatic_profile as bp  # noqa: E402
+import ltdmodel.studies  # noqa: E402
+from ltdmodel.components.train.record import built  # noqa: E402
+from ltdmodel.studies import emergency_braking, rigs  # noqa: E402
+
+import ltdmodel as ltd  # noqa: E402
+from ltdmodel.solvers.simulate import integrator  # noqa: E402
+
+#: the study's build (gear, wagons, speed, command, brake) as ``ltd run`` keys its cache
+BUILD = ("wedge", None, 79.6, "emergency", "pneumatic")
+PERF_HZ = 999  # samples per second
+#: the settings ``options`` compares with the current one (CasADi's IDAS option names)
+VARIANTS = ({"max_multistep_order": 4}, {"max_multistep_order": 3},
+            {"max_multistep_order": 2}, {"nonlin_conv_coeff": 0.5},
+            {"nonlin_conv_coeff": 0.2}, {"cj_scaling": False})
+
+lines = []
+
+
+def say(text):
+    print(text, flush=True)
+    lines.append(text)
+
+
+def load():
+    return os.getloadavg()[0]
+
+
+def study_model():
+    """(train record, compiled model) of the study, from the whole-model cache."""
+    train, model, _ = built(("emergency-braking", *BUILD),
+                            lambda: emergency_braking.build(*BUILD), (ltdmodel.studies,))
+    return train, model
+
+
+def grid(window, dt=rigs.DT):
+    return np.linspace(0.0, window, int(round(window / dt)) + 1)
+
+
+def run(model, t, **extra):
+    return ltd.simulate(model, t, progress=False, **{**rigs.TOLERANCES, **extra})
+
+
+def counts(res):
+    s = res.stats
+    return {"steps": s["nsteps"], "nre": s["nfevals"], "nni": s["nniters"],
+            "setups": s["nlinsetups"], "netf": s["netfails"], "ncfn": s["nncfails"],
+            "cpu_s": res.cpu_time, "us_per_step": 1e6 * res.cpu_time / s["nsteps"]}
+
+
+# ---- profile ----------------------------------------------------------------------------
+
+#: the parts of a step, in the order printed: (part, test on the sample's call stack, a
+#: tuple of "symbol [object]" frames from the root): the first part whose test holds
+PARTS = (
+    ("residual: compiled library", lambda s: has(s, "resF") and in_library(s)),
+    ("residual: CasADi's call (timers, interrupt check)", lambda s: has(s, "resF")),
+    ("Jacobian: compiled library", lambda s: has(s, "calc_jacF") and in_library(s)),
+    ("Jacobian: CasADi's call", lambda s: has(s, "calc_jacF")),
+    ("Newton matrix: Jacobian copied into the LU's pattern (casadi_copy_block)",
+     lambda s: has(s, "casadi_copy_block")),
+    ("LU factorisation: cs_lu", lambda s: has(s, "cs_lu ")),
+    ("LU factorisation: the old L and U freed (cs_nfree)", lambda s: has(s, "cs_nfree")),
+    ("LU factorisation: CasADi's NaN/inf check of the matrix (Sparsity::nnz per entry)",
+     lambda s: has(s, "CsparseInterface::nfact")),
+    ("Newton matrix: the rest of psetupF (cj on the diagonal)",
+     lambda s: has(s, "psetupF")),
+    ("LU solves: csparse (cs_lsolve, cs_usolve, cs_ipvec)",
+     lambda s: has(s, "CsparseInterface::solve")),
+    ("LU solves: CasADi's copies and cj scaling", lambda s: has(s, "lsolveF")),
+    ("IDAS: error weights (IDAEwtSet)", lambda s: has(s, "IDAEwtSet")),
+    ("IDAS: interpolation to the output times (IDAGetSolution)",
+     lambda s: has(s, "IDAGetSolution")),
+    ("IDAS: WRMS norms (error test, convergence)", lambda s: leaf(s, "N_VWrmsNorm")),
+    ("IDAS: other vector operations (predictor, corrections)",
+     lambda s: has(s, "IDASolve") and leaf(s, ("N_V", "Vaxpy", "VLin", "VSum", "VDiff",
+                                               "VScale", "SUNR"))),
+    ("IDAS: its own code (IDAStep, IDASolve)", lambda s: has(s, "IDASolve")),
+    ("CasADi integrator: reset, calc_ic", lambda s: has(s, "IdasInterface::reset")),
+    ("CasADi integrator: outputs (copies, first touch of the output buffer)",
+     lambda s: has(s, "Integrator::eval")),
+    ("outside the integrator (Python, the progress of perf)", lambda s: True),
+)
+
+
+def has(stack, name):
+    return any(name in f for f in stack)
+
+
+def leaf(stack, prefixes):
+    return stack[-1].startswith(prefixes)
+
+
+def in_library(stack):
+    return any(f.endswith("[ltd]") for f in stack)
+
+
+def parse_perf_script(text):
+    """Call stacks (root first) of ``perf script -F comm,tid,ip,sym,dso`` output, each
+    frame "symbol [object]", the model's library as object "ltd"."""
+    stacks, cur = [], None
+    for line in text.splitlines():
+        if not line.strip():
+            if cur:
+                stacks.append(tuple(reversed(cur)))
+            cur = None
+        elif not line[0].isspace():
+            cur = []
+        elif cur is not None:
+            parts = line.split(None, 1)
+            if len(parts) < 2:
+                continue
+            m = re.match(r"(.*?) \((.*)\)$", parts[1])
+            name, obj = (m.group(1), Path(m.group(2)).name) if m else (parts[1], "?")
+            name = re.sub(r"\+0x[0-9a-f]+$", "", name)
+            if obj.startswith("ltd_"):
+                obj = "ltd"
+            cur.append(f"{name} [{obj}]")
+    if cur:
+        stacks.append(tuple(reversed(cur)))
+    return stacks
+
+
+def part_of(stack):
+    return next(name for name, test in PARTS if test(stack))
+
+
+def perf_run(model, t):
+    """One run sampled by perf: (Result, call stacks), or (Result, None) without perf."""
+    perf = shutil.which("perf")
+    with tempfile.TemporaryDirectory() as tmp:
+        data = os.path.join(tmp, "perf.data")
+        if perf is None:
+            return run(model, t), None
+        p = subprocess.Popen([perf, "record", "-F", str(PERF_HZ), "--call-graph",
+                              "dwarf,16384", "-p", str(os.getpid()), "-o", data],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(2.0)  # perf attached
+        res = run(model, t)
+        p.send_signal(signal.SIGINT)
+        p.wait()
+        out = subprocess.run([perf, "script", "-i", data, "-F", "comm,tid,ip,sym,dso"],
+                             capture_output=True, text=True)
+    return res, parse_perf_script(out.stdout) or None
+
+
+def profile(model, window):
+    t = grid(window)
+    integrator(model, t, **rigs.TOLERANCES)  # built before perf attaches
+    plain = run(model, t)
+    say(f"profile: the first {window:g} s, unprofiled: {counts(plain)['steps']:,} steps, CPU "
+        f"{plain.cpu_time:.2f} s = {counts(plain)['us_per_step']:.0f} us per step, load "
+        f"{load():.2f}")
+    res, stacks = perf_run(model, t)
+    if stacks is None:
+        say("  perf is not available (or perf_event_paranoid forbids it): no profile")
+        return {"plain": counts(plain)}
+    c = counts(res)
+    n, us = len(stacks), c["us_per_step"] / len(stacks)
+    say(f"  sampled by perf ({PERF_HZ} Hz, dwarf call stacks): {n:,} samples, CPU "
+        f"{res.cpu_time:.2f} s = {c['us_per_step']:.0f} us per step, load {load():.2f}; "
+        "us per step (share of the samples):")
+    parts = collections.Counter(part_of(s) for s in stacks)
+    rows = []
+    for name, _ in PARTS:
+        k = parts.get(name, 0)
+        rows.append({"part": name, "samples": k, "share": k / n, "us_per_step": k * us})
+        say(f"    {k * us:6.1f} us  {100 * k / n:5.1f} %  {name}")
+    objects = collections.Counter(s[-1].rsplit(" [", 1)[1][:-1] for s in stacks)
+    symbols = collections.Counter(s[-1] for s in stacks)
+    say("  self time by shared object (us per step, share), the heaviest symbols in each:")
+    by_object = []
+    for obj, k in objects.most_common():
+        syms = [(f, v) for f, v in symbols.most_common() if f.endswith(f"[{obj}]")][:8]
+        by_object.append({"object": obj, "share": k / n, "us_per_step": k * us,
+                          "symbols": [{"symbol": f.rsplit(" [", 1)[0], "share": v / n,
+                                       "us_per_step": v * us} for f, v in syms]})
+        if k / n < 0.002:
+            continue
+        say(f"    {k * us:6.1f} us {100 * k / n:5.1f} %  {obj}: " + ", ".join(
+            f"{f.rsplit(' [', 1)[0][:60]} {v * us:.1f}" for f, v in syms if v / n >= 0.001))
+    return {"plain": counts(plain), "profiled": c, "samples": n, "parts": rows,
+            "objects": by_object}
+
+
+# ---- outputs ----------------------------------------------------------------------------
+
+def outputs(model, window, rounds):
+    """The study's 10 ms grid against 100 ms, alternated: steps, CPU, equality."""
+    t_fine = grid(window)
+    t_coarse = t_fine[::10]  # the same times to the bit (linspace's own would differ by ulps)
+    rows = []
+    for _ in range(rounds):
+        fine, coarse = run(model, t_fine), run(model, t_coarse)
+        same = (fine.stats["nsteps"] == coarse.stats["nsteps"]
+                and np.array_equal(fine.x[:, ::10], coarse.x))
+        extra = 1e6 * (fine.cpu_time - coarse.cpu_time) / (len(t_fine) - len(t_coarse))
+        rows.append({"fine": counts(fine), "coarse": counts(coarse), "identical": bool(same),
+                     "us_per_output_time": extra, "load": load()})
+        say(f"outputs: {len(t_fine):,} output times {fine.cpu_time:.2f} s CPU, {len(t_coarse):,}"
+            f" {coarse.cpu_time:.2f} s; steps {fine.stats['nsteps']:,} / "
+            f"{coarse.stats['nsteps']:,}, the common times bit-identical: {same}; "
+            f"{extra:.0f} us per extra output time, load {load():.2f}")
+    return rows
+
+
+# ---- options ----------------------------------------------------------------------------
+
+def options(train, model, window, rounds):
+    t = grid(window)
+    names = train.coupling_force_names()
+    rows, ref = [], None
+    for k in range(rounds):
+        for extra in ({}, *VARIANTS):
+            res = run(model, t, **extra)
+            ref = res if ref is None else ref
+            F = np.max(np.abs(np.vstack([res[n] for n in names])))
+            dx = np.max(np.abs(res.x[:, -1] - ref.x[:, -1]) / model.state_nominal)
+            row = {"round": k, "option": extra, **counts(res), "max_force_kN": F / 1e3,
+                   "identical": bool(np.array_equal(res.x, ref.x)), "max_dxs_end": dx,
+                   "load": load()}
+            rows.append(row)
+            say(f"options {json.dumps(extra) if extra else 'current':28s} steps "
+                f"{row['steps']:6,} nre/nni/setups per step {row['nre'] / row['steps']:.2f} / "
+                f"{row['nni'] / row['steps']:.2f} / {row['setups'] / row['steps']:.3f} netf "
+                f"{row['netf']:4d} ncfn {row['ncfn']:4d}; CPU {row['cpu_s']:5.2f} s "
+                f"({row['us_per_step']:4.0f} us/step); largest force {F / 1e3:6.1f} kN, "
+                f"end state off by {dx:.1e} (scaled); load {row['load']:.2f}")
+    summary = []
+    for extra in ({}, *VARIANTS):
+        mine = [r for r in rows if r["option"] == extra]
+        summary.append({"option": extra, "cpu_s": [r["cpu_s"] for r in mine],
+                        "steps": mine[0]["steps"]})
+    base = np.mean(summary[0]["cpu_s"])
+    for s in summary[1:]:
+        say(f"  {json.dumps(s['option']):28s} CPU {np.mean(s['cpu_s']) / base:.3f}x the "
+            f"current setting's (mean of {len(s['cpu_s'])}), steps "
+            f"{s['steps'] / summary[0]['steps']:.3f}x")
+    return rows
+
+
+# ---- ordering ---------------------------------------------------------------------------
+
+def lu_fill(A):
+    """Non-zeros of L + U (the diagonal once) of the natural-order LU with diagonal pivots,
+    structurally (as csparse's): on A's pattern with values that cancel nowhere."""
+    S = sp.csc_matrix(A, copy=True)
+    S.data[:] = 1e-3
+    S.setdiag(1.0)
+    lu = sla.splu(S, permc_spec="NATURAL", diag_pivot_thresh=0.0)
+    return lu.L.nnz + lu.U.nnz - A.shape[0]
+
+
+def wagon_blocks(names):
+    """Each state's role (its name without the vehicle numbers) and block: a block starts at
+    each wagon's first brake state ("brk{k}.valve.x"), the compiler's per-vehicle layout."""
+    roles = [re.sub(r"\d+", "", n) for n in names]
+    block = np.cumsum([r == "brk.valve.x" for r in roles])
+    return roles, block
+
+
+def block_order(roles, block, order):
+    """The permutation that orders each block's states as ``order`` (roles); a role not
+    in it first, in the compiler's order; equal roles (a pipe's two cells) keep theirs."""
+    rank = {r: i for i, r in enumerate(order)}
+    return np.array(sorted(range(len(roles)),
+                           key=lambda i: (block[i], rank.get(roles[i], -1), i)))
+
+
+def best_block_order(A, roles, block):
+    """A greedy search: move one role of a wagon's block elsewhere in it while the fill
+    falls (the same order in every wagon)."""
+    of_block = collections.defaultdict(list)
+    for r, b in zip(roles, block):
+        of_block[b].append(r)
+    wagon = collections.Counter(tuple(dict.fromkeys(v)) for v in of_block.values())
+    order = list(wagon.most_common(1)[0][0])  # the roles of the commonest block: a wagon
+    fill = lu_fill(A[block_order(roles, block, order)][:, block_order(roles, block, order)])
+    better = True
+    while better:
+        better = False
+        for i in range(len(order)):
+            for j in range(len(order)):
+                cand = order[:i] + order[i + 1:]
+                cand.insert(j, order[i])
+                p = block_order(roles, block, cand)
+                f = lu_fill(A[p][:, p])
+                if f < fill:
+                    order, fill, better = cand, f, True
+    return order, fill
+
+
+def csparse_dm(B):
+    import casadi as ca
+
+    B = sp.csc_matrix(B)
+    B.sort_indices()
+    return ca.DM(ca.Sparsity(B.shape[0], B.shape[1], B.indptr.astype(int).tolist(),
+                             B.indices.astype(int).tolist()), B.data)
+
+
+def ordering(model, window, rounds):
+    res = run(model, grid(window))
+    xs = res.x[:, -1] / model.state_nominal
+    cj = 2.0 / (window / res.stats["nsteps"])  # alpha / h of a typical step (order ~2)
+    M = bp.newton_matrix(model, xs, model.parameter_vector(), window, cj)
+    r, c = M.sparsity().get_triplet()
+    A = sp.csc_matrix((np.array(M.nonzeros()), (r, c)), shape=M.shape)
+    roles, block = wagon_blocks(model.state_names)
+    order, _ = best_block_order(A, roles, block)
+    n = A.shape[0]
+    perms = {"the compiler's layout": np.arange(n),
+             "reverse Cuthill-McKee": reverse_cuthill_mckee(
+                 sp.csr_matrix(abs(A) + abs(A.T)), symmetric_mode=True)}
+    for spec in ("MMD_AT_PLUS_A", "COLAMD"):
+        perms[spec] = sla.splu(A, permc_spec=spec, diag_pivot_thresh=0.0,
+                               options={"SymmetricMode": True}).perm_c
+    perms["best wagon block order"] = block_order(roles, block, order)
+    say(f"ordering: Newton matrix at {window:g} s, {n:,} unknowns, {A.nnz:,} non-zeros; best "
+        f"wagon block: {', '.join(order)}")
+    rows = []
+    for name, p in perms.items():
+        B = A[p][:, p]
+        times = [bp.time_linear_solver(csparse_dm(B)) for _ in range(rounds)]
+        fact, solve = min(f for f, _ in times), min(s for _, s in times)
+        rows.append({"order": name, "lu_nnz": lu_fill(B), "factor_us": fact,
+                     "solve_us": solve, "load": load()})
+        say(f"  {name:24s} L+U {rows[-1]['lu_nnz']:7,}  csparse factorisation {fact:7.0f} us, "
+            f"solve {solve:6.1f} us (least of {rounds}), load {load():.2f}")
+    return {"n": n, "nnz": int(A.nnz), "best_block": order, "rows": rows}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--window", type=float, default=20.0, help="s simulated from the command")
+    ap.add_argument("--parts", default="profile,outputs,options,ordering")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--out", default="benchmarks/results/bench_idas_rest")
+    a = ap.parse_args()
+    say(f"bench_idas_rest ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"{os.cpu_count()} cores, shared; load {load():.2f} at the start): the 212-vehicle "
+        f"emergency, pneumatic brake, the first {a.window:g} s; CPU time of this process")
+    train, model = study_model()
+    out = {"window_s": a.window, "nx": model.nx}
+    parts = a.parts.split(",")
+    for name, job in (("profile", lambda: profile(model, a.window)),
+                      ("outputs", lambda: outputs(model, a.window, a.rounds)),
+                      ("options", lambda: options(train, model, a.window, a.rounds)),
+                      ("ordering", lambda: ordering(model, a.window, 3))):
+        if name in parts:
+            out[name] = job()
+    Path(a.out + ".txt").write_text("\n".join(lines) + "\n")
+    Path(a.out + ".json").write_text(json.dumps(out, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
