@@ -2,7 +2,8 @@
 integrator's settings and the layout of the unknowns could cut.
 
     PYTHONPATH=. python benchmarks/bench_idas_rest.py [--window S] [--parts profile,outputs,
-        options,ordering] [--rounds N] [--out PATH]
+        options,ordering,whole] [--rounds N] [--whole JSON] [--whole-cases emergency,
+        full-service] [--out PATH]
 
 The 212-vehicle emergency stop with ``brake="pneumatic"`` (``ltd run emergency-braking
 --brake pneumatic``: the study's train, its 10 ms grid and ``rigs.TOLERANCES``), the
@@ -34,6 +35,11 @@ load average is printed beside every run.  Parts:
   timed alone (``bench_pneumatic_profile.time_linear_solver``) in the compiler's layout,
   in the fill-reducing orderings scipy has, and in the best order of a wagon's states
   repeated along the train (a greedy search over moves of one state within the block).
+* ``whole``: the validated runs themselves (``benchmarks/plot_pneumatic.run``'s: the
+  emergency's 80 s and the full service's 100 s, on their 50 ms grid) with each setting
+  of ``--whole`` (default ``max_multistep_order`` 2) beside the current one: steps, CPU,
+  the braking distance and the largest coupler force against
+  docs/results/pneumatic_brake.json.
 
 Writes ``--out``.txt and .json (default benchmarks/results/bench_idas_rest).
 """
@@ -70,7 +76,7 @@ BUILD = ("wedge", None, 79.6, "emergency", "pneumatic")
 PERF_HZ = 999  # samples per second
 #: the settings ``options`` compares with the current one (CasADi's IDAS option names)
 VARIANTS = ({"max_multistep_order": 4}, {"max_multistep_order": 3},
-            {"max_multistep_order": 2}, {"nonlin_conv_coeff": 0.5},
+            {"max_multistep_order": 2}, {"max_multistep_order": 1}, {"nonlin_conv_coeff": 0.5},
             {"nonlin_conv_coeff": 0.2}, {"cj_scaling": False})
 
 lines = []
@@ -138,7 +144,7 @@ PARTS = (
     ("CasADi integrator: reset, calc_ic", lambda s: has(s, "IdasInterface::reset")),
     ("CasADi integrator: outputs (copies, first touch of the output buffer)",
      lambda s: has(s, "Integrator::eval")),
-    ("outside the integrator (Python, the progress of perf)", lambda s: True),
+    ("outside the integrator (Python, perf attaching)", lambda s: True),
 )
 
 
@@ -178,6 +184,14 @@ def parse_perf_script(text):
     if cur:
         stacks.append(tuple(reversed(cur)))
     return stacks
+
+
+def self_frame(stack):
+    """The sample's own frame, named by the object its code is in: a function inlined into
+    another ("[inlined]") counts under its caller's object."""
+    obj = next((f.rsplit(" [", 1)[1] for f in reversed(stack)
+                if not f.endswith("[inlined]")), "?]")
+    return f"{stack[-1].rsplit(' [', 1)[0]} [{obj}"
 
 
 def part_of(stack):
@@ -225,8 +239,8 @@ def profile(model, window):
         k = parts.get(name, 0)
         rows.append({"part": name, "samples": k, "share": k / n, "us_per_step": k * us})
         say(f"    {k * us:6.1f} us  {100 * k / n:5.1f} %  {name}")
-    objects = collections.Counter(s[-1].rsplit(" [", 1)[1][:-1] for s in stacks)
-    symbols = collections.Counter(s[-1] for s in stacks)
+    objects = collections.Counter(self_frame(s).rsplit(" [", 1)[1][:-1] for s in stacks)
+    symbols = collections.Counter(self_frame(s) for s in stacks)
     say("  self time by shared object (us per step, share), the heaviest symbols in each:")
     by_object = []
     for obj, k in objects.most_common():
@@ -240,6 +254,14 @@ def profile(model, window):
             f"{f.rsplit(' [', 1)[0][:60]} {v * us:.1f}" for f, v in syms if v / n >= 0.001))
     return {"plain": counts(plain), "profiled": c, "samples": n, "parts": rows,
             "objects": by_object}
+
+
+def markdown_rows(prof):
+    """The rows of docs/architecture.md section 5's table of a step's parts (us per step and
+    share of perf's samples), generated from the committed JSON's ``profile``
+    (tests/docs/test_quoted_results.py checks them)."""
+    return [f"| {r['part']} | {r['us_per_step']:.1f} | {100 * r['share']:.1f} % |"
+            for r in prof["parts"]]
 
 
 # ---- outputs ----------------------------------------------------------------------------
@@ -300,13 +322,19 @@ def options(train, model, window, rounds):
 
 # ---- ordering ---------------------------------------------------------------------------
 
-def lu_fill(A):
-    """Non-zeros of L + U (the diagonal once) of the natural-order LU with diagonal pivots,
-    structurally (as csparse's): on A's pattern with values that cancel nowhere."""
+def structural(A):
+    """A's pattern (every stored entry, a zero at this state too) with values that cancel
+    nowhere: 1 on the diagonal, 1e-3 elsewhere."""
     S = sp.csc_matrix(A, copy=True)
     S.data[:] = 1e-3
     S.setdiag(1.0)
-    lu = sla.splu(S, permc_spec="NATURAL", diag_pivot_thresh=0.0)
+    return S
+
+
+def lu_fill(A):
+    """Non-zeros of L + U (the diagonal once) of the natural-order LU with diagonal pivots,
+    structurally, as csparse's."""
+    lu = sla.splu(structural(A), permc_spec="NATURAL", diag_pivot_thresh=0.0)
     return lu.L.nnz + lu.U.nnz - A.shape[0]
 
 
@@ -368,11 +396,12 @@ def ordering(model, window, rounds):
     roles, block = wagon_blocks(model.state_names)
     order, _ = best_block_order(A, roles, block)
     n = A.shape[0]
+    S = structural(A)  # the orderings of the pattern, not of the values at this state
     perms = {"the compiler's layout": np.arange(n),
-             "reverse Cuthill-McKee": reverse_cuthill_mckee(
-                 sp.csr_matrix(abs(A) + abs(A.T)), symmetric_mode=True)}
+             "reverse Cuthill-McKee": reverse_cuthill_mckee(sp.csr_matrix(S + S.T),
+                                                           symmetric_mode=True)}
     for spec in ("MMD_AT_PLUS_A", "COLAMD"):
-        perms[spec] = sla.splu(A, permc_spec=spec, diag_pivot_thresh=0.0,
+        perms[spec] = sla.splu(S, permc_spec=spec, diag_pivot_thresh=0.0,
                                options={"SymmetricMode": True}).perm_c
     perms["best wagon block order"] = block_order(roles, block, order)
     say(f"ordering: Newton matrix at {window:g} s, {n:,} unknowns, {A.nnz:,} non-zeros; best "
@@ -389,11 +418,48 @@ def ordering(model, window, rounds):
     return {"n": n, "nnz": int(A.nnz), "best_block": order, "rows": rows}
 
 
+# ---- whole runs ---------------------------------------------------------------------------
+
+COMMITTED = Path(__file__).parents[1] / "docs" / "results" / "pneumatic_brake.json"
+WHOLE_DT = 0.05  # s: the grid of the validated runs (plot_pneumatic.run)
+
+
+def whole(cases, settings):
+    """The validated pneumatic runs with each of ``settings`` (the current one first)."""
+    import plot_pneumatic
+
+    committed = json.loads(COMMITTED.read_text())
+    rows = []
+    for case in cases:
+        train, t_end = plot_pneumatic.build(case, "pneumatic", None)
+        model = ltd.compile(train)
+        ref = committed[case]["pneumatic"]
+        for extra in ({}, *settings):
+            _, res, _ = rigs.run_braking(train, t_end=t_end, dt=WHOLE_DT, model=model, **extra)
+            a = rigs.analyse(train, res, t_cmd=0.0)
+            row = {"case": case, "option": extra, **counts(res),
+                   "braking_distance_m": a["braking_distance_m"],
+                   "max_coupler_force_kN": a["max_coupler_force_kN"],
+                   "max_force_vehicle": a["max_force_vehicle"], "load": load()}
+            rows.append(row)
+            say(f"whole {case} {json.dumps(extra) if extra else 'current':28s} steps "
+                f"{row['steps']:6,} CPU {row['cpu_s']:6.2f} s ({t_end / row['cpu_s']:.1f}x real "
+                f"time, {row['us_per_step']:.0f} us/step); distance "
+                f"{row['braking_distance_m']:.2f} m (committed {ref['braking_distance_m']:.2f}),"
+                f" largest force {row['max_coupler_force_kN']:.1f} kN behind vehicle "
+                f"{row['max_force_vehicle']} (committed {ref['max_coupler_force_kN']:.1f}, "
+                f"{ref['max_force_vehicle']}); load {row['load']:.2f}")
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--window", type=float, default=20.0, help="s simulated from the command")
-    ap.add_argument("--parts", default="profile,outputs,options,ordering")
+    ap.add_argument("--parts", default="profile,outputs,options,ordering,whole")
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--whole", default='[{"max_multistep_order": 2}]',
+                    help="JSON list of the settings of the part 'whole'")
+    ap.add_argument("--whole-cases", default="emergency,full-service")
     ap.add_argument("--out", default="benchmarks/results/bench_idas_rest")
     a = ap.parse_args()
     say(f"bench_idas_rest ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
@@ -405,7 +471,8 @@ def main():
     for name, job in (("profile", lambda: profile(model, a.window)),
                       ("outputs", lambda: outputs(model, a.window, a.rounds)),
                       ("options", lambda: options(train, model, a.window, a.rounds)),
-                      ("ordering", lambda: ordering(model, a.window, 3))):
+                      ("ordering", lambda: ordering(model, a.window, 3)),
+                      ("whole", lambda: whole(a.whole_cases.split(","), json.loads(a.whole)))):
         if name in parts:
             out[name] = job()
     Path(a.out + ".txt").write_text("\n".join(lines) + "\n")
