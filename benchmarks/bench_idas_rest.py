@@ -264,6 +264,67 @@ def markdown_rows(prof):
             for r in prof["parts"]]
 
 
+def _us(prof, *starts):
+    """us per step and share of the profile's parts whose names start with ``starts``."""
+    rows = [r for r in prof["parts"] if r["part"].startswith(starts)]
+    return sum(r["us_per_step"] for r in rows), sum(r["share"] for r in rows)
+
+
+#: the profile's parts that are CasADi's own code around the compiled calls and csparse
+GLUE = ("residual: CasADi", "Jacobian: CasADi", "Newton matrix", "LU factorisation: CasADi",
+        "LU factorisation: the old", "LU solves: CasADi")
+
+
+def doc_fragments(d):
+    """The phrases docs/architecture.md section 5 quotes from the committed JSON ``d``
+    (tests/docs/test_quoted_results.py checks each is there)."""
+    prof, out = d["profile"], []
+    p, q = prof["plain"], prof["profiled"]
+    out.append(f"{p['steps']:,} steps, {p['cpu_s']:.2f} s CPU unprofiled "
+               f"({p['us_per_step']:.0f} us per step) and {q['cpu_s']:.2f} s sampled "
+               f"({prof['samples']:,} samples)")
+    ida, ida_share = _us(prof, "IDAS")
+    glue, glue_share = _us(prof, *GLUE)
+    out.append(f"IDAS's own work {ida:.0f} us per step ({100 * ida_share:.1f} %)")
+    out.append(f"CasADi's code around the calls {glue:.0f} us ({100 * glue_share:.1f} %)")
+    per_out = (_us(prof, "IDAS: interpolation", "CasADi integrator: outputs")[0]
+               * p["steps"] / (d["window_s"] / rigs.DT))
+    out.append(f"about {per_out:.0f} us per output time")
+    o = d["outputs"]
+    out.append(f"bit-identical at the common times in {sum(r['identical'] for r in o)} of "
+               f"{len(o)} pairs")
+    out.append("by difference " + " and ".join(f"{r['us_per_output_time']:.0f}" for r in o)
+               + " us per output time")
+    base = [r for r in d["options"] if not r["option"]]
+    for extra in VARIANTS:
+        mine = [r for r in d["options"] if r["option"] == extra]
+        if not mine:
+            continue
+        (k, v), = extra.items()
+        cpu = np.mean([r["cpu_s"] for r in mine]) / np.mean([r["cpu_s"] for r in base])
+        out.append(f"`{k}` {v}: CPU {cpu:.3f}x, steps {mine[0]['steps'] / base[0]['steps']:.3f}x")
+    return out
+
+
+def ordering_rows(d):
+    """The rows of the table of orderings (L + U, csparse's factorisation and solve)."""
+    return [f"| {r['order']} | {r['lu_nnz']:,} | {r['factor_us']:.0f} | {r['solve_us']:.1f} |"
+            for r in d["ordering"]["rows"]]
+
+
+def whole_rows(rows):
+    """The rows of the table of the whole validated runs with and without a setting."""
+    out = []
+    for r in rows:
+        t_end = bp.T_END[r["case"]]
+        setting = ", ".join(f"`{k}` {v}" for k, v in r["option"].items()) or "current"
+        out.append(f"| {r['case']} | {setting} | {r['steps']:,} | {r['cpu_s']:.2f} | "
+                   f"{t_end / r['cpu_s']:.1f}x | {r['us_per_step']:.0f} | "
+                   f"{r['braking_distance_m']:.2f} | {r['max_coupler_force_kN']:.1f} "
+                   f"({r['max_force_vehicle']}) |")
+    return out
+
+
 # ---- outputs ----------------------------------------------------------------------------
 
 def outputs(model, window, rounds):

@@ -225,3 +225,19 @@ def test_the_outputs_regression_block_is_that_of_bench_outputs_a_json():
     doc = bench.DOC.read_text()
     block = doc[doc.index(bench.BEGIN_A) + len(bench.BEGIN_A):doc.index(bench.END_A)]
     assert block.strip() == bench.render_a(results).strip()
+
+
+def test_the_native_profile_of_a_pneumatic_step_is_the_committed_run():
+    """docs/architecture.md section 5's native profile of the emergency's step (its table of
+    parts, the phrases quoted, the orderings and the whole runs) is generated from
+    benchmarks/results/bench_idas_rest.json (benchmarks/bench_idas_rest.py)."""
+    import benchmarks.bench_idas_rest as bench
+
+    d = json.loads((ROOT / "benchmarks" / "results" / "bench_idas_rest.json").read_text())
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    flat = " ".join(doc.split())
+    for row in bench.markdown_rows(d["profile"]) + bench.ordering_rows(d) + bench.whole_rows(
+            d["whole"]):
+        assert row in doc, row
+    for fragment in bench.doc_fragments(d):
+        assert fragment in flat, fragment
