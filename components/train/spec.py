@@ -132,7 +132,8 @@ class TrainParameter:
 _P = TrainParameter
 #: the pneumatic fields present only on some pneumatic trains (components.train.train):
 #: the accelerated release's with a vehicle type whose valve has it, the leakage when above 0
-PNEUMATIC_WHEN = {"accelerated_release_choke": "accelerated_release",
+PNEUMATIC_WHEN = {"pipe_polytropic_exponent": "polytropic_pipe",
+                  "accelerated_release_choke": "accelerated_release",
                   "accelerated_release_limit": "accelerated_release",
                   "pipe_leakage": "leaking"}
 #: every train-wide parameter, in the order the Train declares them; sources and
@@ -288,6 +289,9 @@ WHEN_MISSING = {
     "pneumatic": "the train's brake is the calibrated one (brake='calibrated'); this is a "
                  "parameter of brake='pneumatic'",
     "charged": "the train has neither brake_commands nor the pneumatic brake",
+    "polytropic_pipe": "the train's brake pipe is not polytropic (brake='pneumatic' with "
+                       "pipe_thermal='polytropic'; the default pipe_thermal is "
+                       "'heat-transfer', which has no exponent)",
     "accelerated_release": "no vehicle of the train has a valve with accelerated release "
                            "(the catalogue's [TYPE.brake] accelerated_release) and the "
                            "pneumatic brake",

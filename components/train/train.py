@@ -106,7 +106,11 @@ from ltdmodel.components.brakes.command_pipe import CommandedBrakePipe
 from ltdmodel.components.brakes.control_valve import ControlValve
 from ltdmodel.components.brakes.hand_brake import HandBrake
 from ltdmodel.components.brakes.loco_brake import LocoBrake
-from ltdmodel.components.brakes.pneumatic.system import CELLS_PER_VEHICLE, PneumaticBrakeSystem
+from ltdmodel.components.brakes.pneumatic.system import (
+    CELLS_PER_VEHICLE,
+    PIPE_THERMAL,
+    PneumaticBrakeSystem,
+)
 from ltdmodel.components.data import catalogue as cat
 from ltdmodel.components.draft_gears import registry as gear_registry
 from ltdmodel.components.draft_gears.coupling import Coupling
@@ -313,6 +317,13 @@ class Train(Component):
         if brake == "pneumatic" and self.brake_data.pneumatic is None:
             raise ModelError(f"Train '{name}': brake='pneumatic' needs the brake data's "
                              "[pneumatic] table (brake.toml); this catalogue's has none")
+        thermal = self._pipe_thermal or PIPE_THERMAL
+        n = (self.brake_data.pneumatic or {}).get("pipe_polytropic_exponent", 1.0)
+        if brake == "pneumatic" and thermal != "polytropic" and n != 1.0:
+            # a catalogue's exponent other than the isothermal 1 would be read by nothing
+            raise ModelError(f"Train '{name}': the catalogue's pipe_polytropic_exponent {n:g} "
+                             f"has no effect with pipe_thermal={thermal!r}: build the train "
+                             "with pipe_thermal='polytropic' to use it, or leave it at 1")
         own = next((t for t in self.types if t.air_brake_modelled and t.brake is not None and (
             not t.brake.plain_rigging or not t.brake.friction.is_default)), None)
         if brake == "pneumatic" and own is not None:
@@ -447,6 +458,8 @@ class Train(Component):
                 "calibrated": self.brake_model == "calibrated",
                 "pneumatic": self.brake_model == "pneumatic",
                 "charged": commands_b is not None or self.brake_model == "pneumatic",
+                "polytropic_pipe": self.brake_model == "pneumatic"
+                and (self._pipe_thermal or PIPE_THERMAL) == "polytropic",
                 "accelerated_release": self.brake_model == "pneumatic" and any(
                     t.air_brake_modelled and t.brake is not None and t.brake.accelerated_release
                     for t in self.types),

@@ -22,6 +22,7 @@ from ltdmodel.components.train.train import Train
 
 import ltdmodel as ltd
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.component import value_of
 from ltdmodel.modelling.pneumatic import (
     GAMMA_AIR,
     P_ATM,
@@ -304,6 +305,33 @@ def test_parameters_of_the_other_brake_model_are_errors():
     with pytest.raises(ModelError, match=r"^Train 't': parameter 'pipe_diameter' has no "
                                          r"effect: the train's brake is the calibrated one"):
         Train("t", ["HXD1", "C80"], params={"pipe_diameter": 0.03})
+
+
+def test_the_pipes_polytropic_exponent_is_an_error_where_no_law_reads_it(tmp_path):
+    """The exponent is read only by pipe_thermal="polytropic": given to another law (the
+    default heat-transfer one) it would change nothing, so it is refused, by params= and
+    from a catalogue whose value is not the isothermal 1."""
+    with pytest.raises(ModelError, match=r"^Train 't': parameter 'pipe_polytropic_exponent' "
+                                         r"has no effect: the train's brake pipe is not "
+                                         r"polytropic \(brake='pneumatic' with "
+                                         r"pipe_thermal='polytropic'"):
+        Train("t", ["HXD1", "C80"], brake="pneumatic",
+              params={"pipe_polytropic_exponent": 1.4})
+    from importlib import resources
+
+    text = (resources.files("ltdmodel.components.data") / "catalogue" / "brake.toml").read_text()
+    assert "pipe_polytropic_exponent = 1.0 " in text
+    (tmp_path / "brake.toml").write_text(text.replace("pipe_polytropic_exponent = 1.0 ",
+                                                      "pipe_polytropic_exponent = 1.4 "))
+    adiabatic = cat.load_catalogue(tmp_path)
+    with pytest.raises(ModelError, match=r"^Train 't': the catalogue's pipe_polytropic_exponent "
+                                         r"1.4 has no effect with pipe_thermal='heat-transfer': "
+                                         r"build the train with pipe_thermal='polytropic' to use "
+                                         r"it, or leave it at 1$"):
+        Train("t", ["HXD1", "C80"], brake="pneumatic", catalogue=adiabatic)
+    polytropic = Train("t", ["HXD1", "C80"], brake="pneumatic", catalogue=adiabatic,
+                       pipe_thermal="polytropic")
+    assert value_of(polytropic.P["pipe_polytropic_exponent"]) == 1.4
 
 
 def test_a_negative_pneumatic_parameter_is_an_error():
