@@ -770,13 +770,7 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     specs = _as_outputs(outputs)
     names, idx = _selection(model, params)
     t = np.asarray(t, dtype=float).ravel()
-    if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
-        raise ModelError("sensitivities(): t must hold at least two finite, increasing times")
-    if method == "auto":
-        method = "forward" if len(idx) <= len(specs) else "adjoint"
-    if method not in ("forward", "adjoint"):
-        raise ModelError(f"sensitivities(): method must be 'auto', 'forward' or 'adjoint', "
-                         f"got {method!r}")
+    method = _checked_method(t, method, idx, specs)
     if any(isinstance(o, Maximum) for o in specs):
         return _with_maxima(model, t, specs, params, method, normalised, reference,
                             dict(values=values, initial=initial, codegen=codegen, **options))
@@ -814,41 +808,12 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     xs0 = x0 / model.state_nominal
     with NanWarnings(model) as nan:
         try:
-            Y, J, stats, qval = _run(model, plan, specs, idx, method, xs0, z0, p,
-                                     np.asarray(ext, dtype=float), scales, tf, qseed, dx0)
-            moved = _underflowed(specs, Y, ext) if method == "adjoint" else []
-            reseed = _underseeded(qval, qseed) if method == "adjoint" else []
-            if moved or reseed:  # once more, with c at the KS value found and/or the
-                # seed of the quadrature value found (KS depends on neither)
-                ks = [o.label for o in specs if isinstance(o, SmoothMax)]
-                for i in reseed:
-                    qseed[i] = qval[i]
-                for k, value in moved:
-                    i = _ks_row(specs, k)
-                    c, rho = ext[k], ext[k + 1]
-                    qseed[i] = qval[i] * np.exp(rho * (c - value))  # Q at the new c
-                    ext[k] = value
-                    refs[ks[k // 2]] = (value, rho)
-                Y, J, stats, qval = _run(model, plan, specs, idx, method, xs0, z0, p,
-                                         np.asarray(ext, dtype=float), scales, tf, qseed,
-                                         dx0)
-                if moved:
-                    stats["ks_reference_moved"] = len(moved)
-                if reseed:
-                    stats["ks_seed_rescaled"] = len(reseed)
-            if (method == "adjoint" and "steps_per_checkpoint" not in options
-                    and any(isinstance(o, SmoothMax) for o in specs)
-                    and not _resolved(stats)):
-                # the backward run stepped over the KS integrand's peak: with a checkpoint
-                # every few forward steps it stops where the forward run resolved it
-                plan = planned(dict(opts, steps_per_checkpoint=RETRY_STEPS_PER_CHECKPOINT))
-                before = stats
-                Y, J, stats, qval = _run(model, plan, specs, idx, method, xs0, z0, p,
-                                         np.asarray(ext, dtype=float), scales, tf, qseed,
-                                         dx0)
-                stats.update({k: v for k, v in before.items() if k.startswith("ks_")})
-                stats["checkpoints_retried"] = RETRY_STEPS_PER_CHECKPOINT
-                stats["nstepsB_first"] = before.get("nstepsB", 0)
+            def run(plan):
+                return _run(model, plan, specs, idx, method, xs0, z0, p,
+                            np.asarray(ext, dtype=float), scales, tf, qseed, dx0)
+
+            Y, J, stats, plan = _run_and_retry(run, plan, planned, opts, options, specs,
+                                               method, ext, qseed, refs)
         except RuntimeError as err:  # IDAS failed: name the time reached, as simulate() does
             raise diagnose_failure(model, t, xs0, z0, p, options, err, nan) from None
     wall = _time.perf_counter() - tw
@@ -860,6 +825,57 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     return Sensitivities([o.label for o in specs], names, Y, J, normalised=normalised,
                          method=method, references=refs, wall_time=wall,
                          build_time=build_time, stats=dict(stats, **plan.info))
+
+
+def _checked_method(t, method, idx, specs):
+    """The method :func:`sensitivities` uses ("auto" resolved), after checking ``t``."""
+    if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
+        raise ModelError("sensitivities(): t must hold at least two finite, increasing times")
+    if method == "auto":
+        method = "forward" if len(idx) <= len(specs) else "adjoint"
+    if method not in ("forward", "adjoint"):
+        raise ModelError(f"sensitivities(): method must be 'auto', 'forward' or 'adjoint', "
+                         f"got {method!r}")
+    return method
+
+
+def _run_and_retry(run, plan, planned, opts, options, specs, method, ext, qseed, refs):
+    """``run(plan)`` (values, Jacobian, stats, quadrature values), once more where the
+    adjoint's KS outputs need it: with the reference ``c`` moved to the KS value found
+    and/or the quadrature's seed rescaled (``ext``, ``qseed`` and ``refs`` are updated in
+    place), then with a checkpoint every few forward steps if the backward run stepped
+    over a KS integrand's peak.  Returns (Y, J, stats, the plan that ran)."""
+    Y, J, stats, qval = run(plan)
+    moved = _underflowed(specs, Y, ext) if method == "adjoint" else []
+    reseed = _underseeded(qval, qseed) if method == "adjoint" else []
+    if moved or reseed:  # once more, with c at the KS value found and/or the
+        # seed of the quadrature value found (KS depends on neither)
+        ks = [o.label for o in specs if isinstance(o, SmoothMax)]
+        for i in reseed:
+            qseed[i] = qval[i]
+        for k, value in moved:
+            i = _ks_row(specs, k)
+            c, rho = ext[k], ext[k + 1]
+            qseed[i] = qval[i] * np.exp(rho * (c - value))  # Q at the new c
+            ext[k] = value
+            refs[ks[k // 2]] = (value, rho)
+        Y, J, stats, qval = run(plan)
+        if moved:
+            stats["ks_reference_moved"] = len(moved)
+        if reseed:
+            stats["ks_seed_rescaled"] = len(reseed)
+    if (method == "adjoint" and "steps_per_checkpoint" not in options
+            and any(isinstance(o, SmoothMax) for o in specs)
+            and not _resolved(stats)):
+        # the backward run stepped over the KS integrand's peak: with a checkpoint
+        # every few forward steps it stops where the forward run resolved it
+        plan = planned(dict(opts, steps_per_checkpoint=RETRY_STEPS_PER_CHECKPOINT))
+        before = stats
+        Y, J, stats, qval = run(plan)
+        stats.update({k: v for k, v in before.items() if k.startswith("ks_")})
+        stats["checkpoints_retried"] = RETRY_STEPS_PER_CHECKPOINT
+        stats["nstepsB_first"] = before.get("nstepsB", 0)
+    return Y, J, stats, plan
 
 
 def _with_maxima(model, t, specs, params, method, normalised, reference, kw):
