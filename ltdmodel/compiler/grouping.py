@@ -14,8 +14,9 @@ among themselves only, as a function of the symbols it reads (its inputs: states
 unknowns, parameters, ``t`` and the definitions of other units).  Units that read each
 other's definitions in a cycle are merged.  A unit's *level* is one more than the
 highest level of the units it reads, and within a level, units whose functions are the
-same up to the names of their inputs (compared by the serialised function of canonical
-input symbols, so numeric constants are compared too) share one template.
+same up to the names of their inputs and the values of their numeric constants share one
+template (compared by CasADi's print of their algorithm, constants left out: see
+:class:`_Structures`); the constants that differ between its instances become inputs.
 
 Evaluation keeps one work vector ``W = [x; z; p; t; outputs of level 1; ...]``: each
 group gathers its inputs from ``W`` with one index matrix (columns: instances), calls
@@ -24,8 +25,10 @@ from ``W`` at the end.  The operations are those of the flat model, evaluated in
 same order per element, so the two residuals agree to rounding (tests/compiler/test_grouped.py).
 """
 
+import re
 from collections import defaultdict
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -319,6 +322,95 @@ def _signature(f):
     return (f.size1_in(0), f.size1_out(0), sig), consts, ca.OP_CALL in ids
 
 
+#: a constant's line in CasADi's print of an SX algorithm ("@3 = -1.5;"): a number only
+_CONST_LINE = re.compile(r" = [^@\[\](){};\n]+;$", re.M)
+
+
+def _printed(f):
+    """The algorithm of the SX Function ``f`` as CasADi prints it (one line per
+    instruction: operation, work registers, input and output positions; made in one call
+    in C++), the constants' values replaced by ``C``; None if it is not one line per
+    instruction."""
+    body = f.str(True).partition("\nAlgorithm:\n")[2]
+    if body.count("\n") + 1 != f.n_instructions():
+        return None
+    return _CONST_LINE.sub(" = C;", body)
+
+
+@lru_cache(maxsize=1)
+def _unambiguous_ops():
+    """The operations whose printed line names them: every operation CasADi makes from
+    one or two operands (symbols or a constant), with the form of each line it prints
+    (registers and positions left out); an operation is unambiguous if no other one
+    printed the same form (``pow`` is both OP_POW and OP_CONSTPOW)."""
+    x, y, c = ca.SX.sym("x"), ca.SX.sym("y"), ca.SX(2.5)
+    forms = defaultdict(set)
+    for op in {getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}:
+        for args in ((x,), (x, y), (x, c), (c, x)):
+            try:
+                e = ca.SX.unary(op, x) if len(args) == 1 else ca.SX.binary(op, *args)
+                f = ca.Function("f", [ca.vertcat(x, y)], [e])
+            except (RuntimeError, NotImplementedError, TypeError):
+                continue
+            lines = f.str(True).partition("\nAlgorithm:\n")[2].split("\n")
+            for k, line in enumerate(lines[:f.n_instructions()]):
+                form = re.sub(r"@\d+|\[\d+\]", "@", _CONST_LINE.sub(" = C;", line))
+                forms[form].add(f.instruction_id(k))
+    ops = set().union(*forms.values())
+    return frozenset(o for o in ops if all(len(s) == 1 for s in forms.values() if o in s))
+
+
+class _Structures:
+    """The key of a unit's template: ``(level, signature)`` (:func:`_signature`: units
+    equal up to their constants share it), or, for units that call other functions,
+    ``(level, serialisation)`` of the unit on canonical input symbols (a call's instruction
+    does not name the function called: such units share a template only when identical).
+
+    The signature is read once per printed algorithm (:func:`_printed`, constants left
+    out); a unit printed as one read before has that signature, once the operations
+    whose print is not theirs alone (:func:`_unambiguous_ops`) are checked, and its own
+    constants (read at the constant instructions).  The instruction list, read in Python,
+    cost ~1 ms per unit and the canonical serialisation ~0.6 ms; the print costs ~0.1 ms."""
+
+    def __init__(self):
+        self.printed = {}  # (level, n_in, n_out, print) -> (signature, constants' k, checks)
+        self.serialised = {}  # (level, canonical serialisation) -> _signature
+        self.canon = ca.SX.sym("c", 64)
+
+    def key(self, level, f):
+        """``(key, constants, calls)`` of the unit function ``f`` at ``level``."""
+        text = _printed(f)
+        known = self.printed.get((level, f.size1_in(0), f.size1_out(0), text))
+        if known is not None and all(f.instruction_id(k) == op for k, op in known[2]):
+            sig, const_k, _ = known
+            return (level, sig), [f.instruction_constant(k) for k in const_k], False
+        sig, consts, calls = _signature(f)
+        if calls:
+            return self._serialised(level, f)
+        if text is not None and known is None:
+            ops = [o for o, _, _ in sig[2]]
+            const_k = [k for k, o in enumerate(ops) if o == ca.OP_CONST]
+            if const_k == [k for k, line in enumerate(text.split("\n"))
+                           if line.endswith(" = C;")]:
+                sure = _unambiguous_ops()
+                checks = [(k, o) for k, o in enumerate(ops) if o not in sure]
+                self.printed[(level, f.size1_in(0), f.size1_out(0), text)] = (
+                    sig, const_k, checks)
+        return (level, sig), consts, False
+
+    def _serialised(self, level, f):
+        """Units with calls: keyed by their serialisation on canonical inputs."""
+        n_in = f.size1_in(0)
+        if n_in > self.canon.numel():
+            self.canon = ca.SX.sym("c", 2 * n_in)
+        c = self.canon[:n_in]
+        skey = (level, ca.Function("u", [c], [f(c)]).serialize())
+        if skey not in self.serialised:
+            self.serialised[skey] = _signature(f)
+        _, consts, calls = self.serialised[skey]
+        return skey, consts, calls
+
+
 def _rebuild(f, lift):
     """``f`` (one vector input, one vector output, no calls) with the constants at the
     positions ``lift`` (in the order of its constant instructions) turned into extra
@@ -345,6 +437,12 @@ def _rebuild(f, lift):
         else:
             work[o[0]] = ca.SX.binary(op, work[i[0]], work[i[1]])
     return ca.vertcat(x, c), ca.vertcat(*out)
+
+
+def _defs_read(index, def_unit, exprs):
+    """The defined variables that the expressions ``exprs`` read."""
+    found = (index.get(s.element_hash()) for s in ca.symvar(ca.vertcat(*exprs)))
+    return {j for j in found if j is not None and j in def_unit}
 
 
 def _resolve(keys, exprs, syms):
@@ -385,13 +483,9 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
 
     # unit graph: A reads a definition of B
     nU = len(owners)
-    reads = [set() for _ in range(nU)]
-    for u in range(nU):
-        ex = [defs[i] for i in unit_defs[u]] + [rows[r] for r in unit_rows[u]]
-        for s in ca.symvar(ca.vertcat(*ex)):
-            j = index.get(s.element_hash())
-            if j is not None and j in def_unit and def_unit[j] != u:
-                reads[u].add(def_unit[j])
+    read_defs = [_defs_read(index, def_unit, [defs[i] for i in unit_defs[u]]
+                            + [rows[r] for r in unit_rows[u]]) for u in range(nU)]
+    reads = [{def_unit[j] for j in read_defs[u]} - {u} for u in range(nU)]
     # merge cycles (strongly connected units)
     ii = [u for u in range(nU) for _ in reads[u]]
     jj = [v for u in range(nU) for v in reads[u]]
@@ -426,24 +520,22 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
     # definitions needed outside their unit: read by another unit, or a derivative
     needed = {i for i in ode_vars if i in defs}
     for u in range(nU):
-        ex = [defs[i] for i in unit_defs[u]] + [rows[r] for r in unit_rows[u]]
-        for s in ca.symvar(ca.vertcat(*ex)):
-            j = index.get(s.element_hash())
-            if j is not None and j in def_unit and mid[def_unit[j]] != mid[u]:
-                needed.add(j)
+        needed.update(j for j in read_defs[u] if mid[def_unit[j]] != mid[u])
 
     # ---- templates: one per structure and level ----------------------------------------
     pending = defaultdict(list)  # (level, signature) -> instances
     kinds = {}
-    signatures = {}  # (level, canonical serialisation) -> _signature
-    canon = ca.SX.sym("c", 64)
+    structures = _Structures()
     for k, ms in enumerate(merged):
         dk = [i for u in ms for i in unit_defs[u]]
         rk = [r for u in ms for r in unit_rows[u]]
-        E = _resolve(dk, ca.vertcat(*[defs[i] for i in dk]) if dk else ca.SX(0, 1), syms)
+        # the unit's definitions read each other (else substituting them changes nothing)
+        inner = dk and not read_defs[ms[0]].isdisjoint(dk) if len(ms) == 1 else bool(dk)
+        E = ca.vertcat(*[defs[i] for i in dk]) if dk else ca.SX(0, 1)
+        E = _resolve(dk, E, syms) if inner else E
         resolved = dict(zip(dk, ca.vertsplit(E))) if dk else {}
         R = ca.vertcat(*[rows[r] for r in rk]) if rk else ca.SX(0, 1)
-        if dk and rk:
+        if inner and rk:
             R = ca.substitute(R, ca.vertcat(*[syms[i] for i in dk]), E)
         outs_d = [i for i in dk if i in needed]
         out = ca.vertcat(*[resolved[i] for i in outs_d], R)
@@ -457,20 +549,7 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
             slots.append(("v", j) if j is not None else ("h", h))
         insym = ca.vertcat(*inputs) if inputs else ca.SX(0, 1)
         f = ca.Function("u", [insym], [out])
-        # units equal up to their input symbols serialise equally once the inputs are
-        # canonical (fast, in C++); the instruction list (slow, in Python) is read once per
-        # such class, to find classes that differ only in constants
-        n_in = insym.numel()
-        if n_in > canon.numel():
-            canon = ca.SX.sym("c", 2 * n_in)
-        c = canon[:n_in]
-        skey = (level[k], ca.Function("u", [c], [f(c)]).serialize())
-        if skey not in signatures:
-            signatures[skey] = _signature(f)
-        sig, consts, calls = signatures[skey]
-        # a call's instruction does not name the function called (box tables): such units
-        # are grouped only when their canonical serialisations, which do, are equal
-        key = skey if calls else (level[k], sig)
+        key, consts, calls = structures.key(level[k], f)
         kinds.setdefault(key, owner_type.get(owners[ms[0]], "Component"))
         pending[key].append({"name": "+".join(owners[u] for u in ms), "slots": slots,
                              "consts": consts, "calls": calls, "f": f, "outs": outs_d,

@@ -55,8 +55,10 @@ def small_train(**kw):
     # box tables: the locomotives' gears have other tables than the wagons' (other corners
     # and values), so they must not share a template or must lift the values exactly
     lambda: small_train(gear_options={"tables": "box"}),
+    # the pneumatic brake: pipe segments, valves and volumes on three levels of templates
+    lambda: build_train("wedge", 4, brake="pneumatic"),
 ], ids=["shunting-wedge", "shunting-lookup", "train-brakes-track-locomotives", "train-lookup",
-        "train-box-tables"])
+        "train-box-tables", "train-pneumatic"])
 def test_grouped_residual_and_jacobian_equal_the_flat_ones(build):
     model = ltd.compile(build())
     p = model.parameter_vector()

@@ -1,0 +1,124 @@
+"""The group-by-type pass's structure keys (ltdmodel.compiler.grouping): a unit's template
+is found from CasADi's print of its algorithm, which must partition the units exactly as
+their instruction lists do, and give the same templates as the pass did before it
+(issue 23: the pass's cost per instance)."""
+
+import casadi as ca
+import pytest
+from ltdmodel.studies.rigs import build_train
+
+import ltdmodel as ltd
+from ltdmodel.compiler import grouping
+
+TRAINS = {
+    "wedge": lambda: build_train("wedge", 6),
+    "lookup": lambda: build_train("lookup", 6),
+    "pneumatic": lambda: build_train("wedge", 6, brake="pneumatic"),
+    "box-tables": lambda: build_train("wedge", 6, tables="box"),
+}
+
+
+@pytest.mark.parametrize("train", list(TRAINS))
+def test_printed_keys_partition_the_units_as_their_instruction_lists(train, monkeypatch):
+    """Every unit of the train: two units share a key exactly when their instruction
+    lists (operations and wiring, constants left out) are equal, and the constants read
+    at the printed constant lines are the instruction list's, bit for bit."""
+    seen = []
+    key = grouping._Structures.key
+
+    def recording(self, level, f):
+        out = key(self, level, f)
+        seen.append((out, level, grouping._signature(f)))
+        return out
+
+    monkeypatch.setattr(grouping._Structures, "key", recording)
+    ltd.compile(TRAINS[train]()).grouped  # noqa: B018 - runs the pass
+    assert len(seen) > 10
+    by_key, by_sig = {}, {}
+    for n, ((k, consts, calls), level, (sig, sig_consts, sig_calls)) in enumerate(seen):
+        assert calls == sig_calls
+        assert [c.hex() for c in consts] == [c.hex() for c in sig_consts]
+        by_key.setdefault(k, set()).add(n)
+        by_sig.setdefault((level, sig), set()).add(n)
+    assert sorted(map(sorted, by_key.values())) == sorted(map(sorted, by_sig.values()))
+
+
+#: ``model.grouped.summary()`` (template, instances, inputs, outputs, instructions,
+#: level), the lifted constants and the work vector's length of each train, from the pass
+#: before the printed keys (the instruction list read per unit in Python); regenerate with
+#: ``g = ltd.compile(TRAINS[name]()).grouped; g.summary(), g.constants.size, g.n_work``
+BEFORE = {
+    "wedge": ([("Train_0", 1, 1, 1, 2, 0), ("Locomotive_0", 2, 7, 2, 368, 0),
+               ("BrakeCylinder_0", 6, 27, 2, 192, 0), ("WedgeSpringGear_0", 3, 18, 3, 972, 0),
+               ("WedgeSpringGear_1", 4, 18, 3, 738, 0), ("Vehicle_0", 1, 8, 1, 34, 1),
+               ("Vehicle_1", 6, 9, 1, 36, 1), ("Vehicle_2", 1, 8, 1, 34, 1)], 18, 207),
+    "lookup": ([("Train_0", 1, 1, 1, 2, 0), ("Locomotive_0", 2, 7, 2, 368, 0),
+                ("BrakeCylinder_0", 6, 27, 2, 192, 0),
+                ("LookupTableGear_0", 3, 13, 3, 999, 0),
+                ("LookupTableGear_1", 4, 13, 3, 414, 0), ("Vehicle_0", 1, 8, 1, 34, 1),
+                ("Vehicle_1", 6, 9, 1, 36, 1), ("Vehicle_2", 1, 8, 1, 34, 1)], 18, 196),
+    "pneumatic": ([("AutomaticBrakeValve_0", 1, 16, 2, 293, 0),
+                   ("Locomotive_0", 2, 7, 2, 368, 0),
+                   ("DistributorValve_0", 6, 31, 8, 608, 0),
+                   ("WedgeSpringGear_0", 3, 18, 3, 972, 0),
+                   ("WedgeSpringGear_1", 4, 18, 3, 738, 0),
+                   ("AutomaticBrakeValve_1", 1, 17, 2, 295, 0),
+                   ("TailVentValve_0", 1, 0, 1, 2, 0), ("Train_0", 1, 17, 9, 42, 1),
+                   ("Vehicle_0", 1, 8, 1, 34, 1), ("Volume_0", 18, 3, 1, 9, 1),
+                   ("PneumaticCylinder_0", 6, 12, 2, 100, 1), ("Vehicle_1", 1, 9, 1, 36, 1),
+                   ("PipeSegment_0", 1, 16, 5, 210, 2), ("PipeSegment_1", 6, 18, 6, 280, 2),
+                   ("Vehicle_2", 5, 9, 1, 36, 2), ("PipeSegment_2", 1, 16, 6, 276, 2),
+                   ("Vehicle_3", 1, 8, 1, 35, 2)], 0, 487),
+    "box-tables": ([("Train_0", 1, 1, 1, 2, 0), ("Locomotive_0", 2, 7, 2, 368, 0),
+                    ("BrakeCylinder_0", 6, 27, 2, 192, 0),
+                    ("WedgeSpringGear_0", 3, 18, 3, 1099, 0),
+                    ("WedgeSpringGear_1", 4, 18, 3, 829, 0), ("Vehicle_0", 1, 8, 1, 34, 1),
+                    ("Vehicle_1", 6, 9, 1, 36, 1), ("Vehicle_2", 1, 8, 1, 34, 1)], 18, 207),
+}
+
+
+@pytest.mark.parametrize("train", list(TRAINS))
+def test_the_templates_are_those_of_the_pass_before(train):
+    g = ltd.compile(TRAINS[train]()).grouped
+    summary, n_constants, n_work = BEFORE[train]
+    assert g.summary() == summary
+    assert (g.constants.size, g.n_work) == (n_constants, n_work)
+
+
+def _unit(name, out, n_in):
+    x = ca.SX.sym(name, n_in)
+    return ca.Function("u", [x], [out(x)])
+
+
+def test_units_equal_up_to_constants_share_a_key_and_keep_their_constants():
+    s = grouping._Structures()
+    a = s.key(0, _unit("a", lambda x: ca.sin(x[0]) * 3.5 + x[1], 2))
+    b = s.key(0, _unit("b", lambda x: ca.sin(x[0]) * -1.25 + x[1], 2))
+    other_op = s.key(0, _unit("c", lambda x: ca.cos(x[0]) * 3.5 + x[1], 2))
+    other_wiring = s.key(0, _unit("d", lambda x: ca.sin(x[1]) * 3.5 + x[0], 2))
+    other_level = s.key(1, _unit("e", lambda x: ca.sin(x[0]) * 3.5 + x[1], 2))
+    assert a[0] == b[0]
+    assert (a[1], b[1]) == ([3.5], [-1.25])
+    assert len({a[0], other_op[0], other_wiring[0], other_level[0]}) == 4
+
+
+def test_units_that_call_a_function_share_a_key_only_with_the_same_function():
+    """A call's instruction does not name the function called: such units are keyed by
+    their serialisation, which does."""
+    y = ca.SX.sym("y")
+    sine = ca.Function("table", [y], [ca.sin(y)], {"never_inline": True})
+    cosine = ca.Function("table", [y], [ca.cos(y)], {"never_inline": True})
+    s = grouping._Structures()
+    a = s.key(0, _unit("a", lambda x: sine(x[0]) * 2, 1))
+    b = s.key(0, _unit("b", lambda x: sine(x[0]) * 2, 1))
+    c = s.key(0, _unit("c", lambda x: cosine(x[0]) * 2, 1))
+    assert a[2] and b[2] and c[2]
+    assert a[0] == b[0] != c[0]
+
+
+def test_operations_printed_alike_are_not_taken_from_the_print():
+    """``pow`` is printed for both OP_POW and OP_CONSTPOW: a unit's operation there is
+    read, not assumed from a unit printed the same."""
+    sure = grouping._unambiguous_ops()
+    assert ca.OP_POW not in sure and ca.OP_CONSTPOW not in sure
+    assert {ca.OP_MUL, ca.OP_SIN, ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT} <= sure
