@@ -34,13 +34,29 @@ def grouped_builder(flat, var, al, dfn, st):
         slot[("h", time.element_hash())] = nS + nU + len(params)
         return group_by_type(
             syms=var.syms, index=var.index, slot=slot,
-            defs={i: e for i, (e, _) in dfn.defs.items()},
+            defs={i: e for i, (e, _) in dfn.defs.items()}, def_reads=dfn.reads,
             def_owner={i: al.owners[k] for i, (_, k) in dfn.defs.items()},
             rows=[al.rows[k] for k in st.keep], row_owner=[al.owners[k] for k in st.keep],
             ode_vars=[nS + nA + i for i in range(nS)], owner_type=flat.owner_type,
             n_fixed=nS + nU + len(params) + 1, nx=nS, nz=nU, np_=len(params))
 
     return grouped
+
+
+def _check_declared(root, known, equations, outputs):
+    """A StructureError naming the first symbol of the equations (then of the outputs)
+    that is not in ``known``: one walk of both graphs when every symbol is known."""
+    known_ids = {s.element_hash() for s in ca.vertsplit(known)}
+    if all(s.element_hash() in known_ids for s in ca.symvar(ca.vertcat(equations, outputs))):
+        return
+    for what, expr in (("equations", equations), ("outputs", outputs)):
+        for s in ca.symvar(expr):
+            if s.element_hash() not in known_ids:
+                raise StructureError(
+                    f"the {what} use '{s.name()}', which is not declared by any component "
+                    f"of '{root.name}' (a parameter or variable of a component that was not "
+                    "added to the model?)"
+                )
 
 
 def assemble(flat, var, al, dfn, st):
@@ -63,27 +79,18 @@ def assemble(flat, var, al, dfn, st):
     z_idx = st.unknown
     z = st.U
     G = st.G
-    observables = {allnames[i]: RES[i] for i in range(nS + nA)}
-    for i in range(nS):
-        observables[allnames[nS + nA + i]] = ode[i]
-    obs_names = list(observables)
+    # the names of O's rows: the variables and their derivatives, then the outputs
+    named = dict.fromkeys(allnames)
+    obs_names = list(named)
     for n, _, _, _ in outputs:
-        if n in observables:
+        if n in named:
             raise ModelError(f"duplicate name '{n}' (an output)")
         obs_names.append(n)
     # outputs may refer to any variable: express them in x, z, p, t only
     out_expr = ca.vertcat(*[e for _, e, _, _ in outputs]) if outputs else ca.SX(0, 1)
     O = ca.vertcat(RES[:nS + nA], ode, ca.substitute(out_expr, V, RES))
-    known = ca.vertcat(x, z, *[p.symbol for _, p in params], time)
-    known_ids = {known[k].element_hash() for k in range(known.numel())}
-    for what, expr in (("equations", ca.vertcat(ode, G)), ("outputs", O)):
-        for s in ca.symvar(expr):
-            if s.element_hash() not in known_ids:
-                raise StructureError(
-                    f"the {what} use '{s.name()}', which is not declared by any component "
-                    f"of '{root.name}' (a parameter or variable of a component that was not "
-                    "added to the model?)"
-                )
+    _check_declared(root, ca.vertcat(x, z, *[p.symbol for _, p in params], time),
+                    ca.vertcat(ode, G), O)
     info = {}
     for n, v in states + algs:
         info[n] = VarInfo(n, v.unit, v.description, v.kind)

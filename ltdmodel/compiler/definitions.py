@@ -87,13 +87,15 @@ class Definitions:
     """``defs``: defined index -> (expression, row of the remaining equations), the
     expressions with aliases substituted but not each other; ``resolved``: defined index
     -> expression in the unknowns only; ``keep``: rows that stay implicit; ``G`` and
-    ``labels``: those rows, definitions substituted."""
+    ``labels``: those rows, definitions substituted; ``reads``: defined index -> the
+    other definitions its expression reads."""
 
     defs: dict
     resolved: dict
     keep: list
     G: ca.SX
     labels: list
+    reads: dict
 
 
 def find_definitions(var, al):
@@ -131,17 +133,16 @@ def find_definitions(var, al):
                 ready.append(u)
     for i in set(defs) - set(order):  # on a cycle: keep as an implicit equation
         used.discard(defs.pop(i)[1])
-    # resolve by repeated vector substitution (depth of the chains, a few passes;
-    # casadi.substitute_inplace would be one sweep but crashes on call nodes, box tables)
+    deps = {i: deps[i] & defs.keys() for i in defs}
+    # resolve by repeated vector substitution (casadi.substitute_inplace would be one
+    # sweep but crashes on call nodes, box tables)
     if defs:
         keys = list(defs)
         Z = ca.vertcat(*[var.syms[i] for i in keys])
         E = ca.vertcat(*[defs[i][0] for i in keys])
-        for _ in range(len(keys) + 1):
-            if not ca.depends_on(E, Z):
-                break
+        for _ in range(substitution_passes(deps)):
             E = ca.substitute(E, Z, E)
-        resolved = {i: E[j] for j, i in enumerate(keys)}
+        resolved = dict(zip(keys, ca.vertsplit(E)))
     else:
         resolved = {}
 
@@ -149,7 +150,30 @@ def find_definitions(var, al):
     G = ca.vertcat(*[Rs[k] for k in keep]) if keep else ca.SX(0, 1)
     labels = [al.labels[k] for k in keep]
     if resolved:
-        keys = list(resolved)
-        G = ca.substitute(G, ca.vertcat(*[var.syms[i] for i in keys]),
-                          ca.vertcat(*[resolved[i] for i in keys]))
-    return Definitions(defs, resolved, keep, G, labels)
+        G = ca.substitute(G, Z, E)
+    return Definitions(defs, resolved, keep, G, labels, deps)
+
+
+def substitution_passes(deps):
+    """How many passes ``E = substitute(E, Z, E)`` resolve definitions that read each
+    other (``deps``: definition -> the definitions it reads, acyclic): a pass replaces
+    every definition read by its current expression, so after ``m`` passes an expression
+    reads a definition only at the end of a chain of ``2**m`` reads; the passes stop when
+    none is that long.  Counting them from the graph spares the test
+    ``depends_on(E, Z)`` before each pass (a walk of the whole graph each)."""
+    depth = {}  # definition -> the longest chain of reads from it
+    for start in deps:
+        stack = [start]
+        while stack:
+            i = stack[-1]
+            todo = [j for j in deps[i] if j not in depth]
+            if todo:
+                stack.extend(todo)
+                continue
+            stack.pop()
+            depth[i] = 1 + max((depth[j] for j in deps[i]), default=-1)
+    longest = max(depth.values(), default=0)
+    passes = 0
+    while 2 ** passes <= longest:
+        passes += 1
+    return passes

@@ -35,6 +35,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from ltdmodel.compiler.definitions import substitution_passes
+
 
 @dataclass
 class Group:
@@ -344,18 +346,19 @@ def _unambiguous_ops():
     (registers and positions left out); an operation is unambiguous if no other one
     printed the same form (``pow`` is both OP_POW and OP_CONSTPOW)."""
     x, y, c = ca.SX.sym("x"), ca.SX.sym("y"), ca.SX(2.5)
-    forms = defaultdict(set)
-    for op in {getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}:
+    made = []
+    for op in sorted({getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}):
         for args in ((x,), (x, y), (x, c), (c, x)):
             try:
-                e = ca.SX.unary(op, x) if len(args) == 1 else ca.SX.binary(op, *args)
-                f = ca.Function("f", [ca.vertcat(x, y)], [e])
+                made.append(ca.SX.unary(op, x) if len(args) == 1 else ca.SX.binary(op, *args))
             except (RuntimeError, NotImplementedError, TypeError):
                 continue
-            lines = f.str(True).partition("\nAlgorithm:\n")[2].split("\n")
-            for k, line in enumerate(lines[:f.n_instructions()]):
-                form = re.sub(r"@\d+|\[\d+\]", "@", _CONST_LINE.sub(" = C;", line))
-                forms[form].add(f.instruction_id(k))
+    f = ca.Function("f", [ca.vertcat(x, y)], made)  # one print for them all
+    forms = defaultdict(set)
+    lines = f.str(True).partition("\nAlgorithm:\n")[2].split("\n")
+    for k, line in enumerate(lines[:f.n_instructions()]):
+        form = re.sub(r"@\d+|\[\d+\]", "@", _CONST_LINE.sub(" = C;", line))
+        forms[form].add(f.instruction_id(k))
     ops = set().union(*forms.values())
     return frozenset(o for o in ops if all(len(s) == 1 for s in forms.values() if o in s))
 
@@ -441,24 +444,39 @@ def _rebuild(f, lift):
 
 def _defs_read(index, def_unit, exprs):
     """The defined variables that the expressions ``exprs`` read."""
+    if not exprs:
+        return set()
     found = (index.get(s.element_hash()) for s in ca.symvar(ca.vertcat(*exprs)))
     return {j for j in found if j is not None and j in def_unit}
 
 
-def _resolve(keys, exprs, syms):
-    """Substitute the unit's own definitions into each other (their order is acyclic)."""
-    if not keys:
+def _resolve(keys, exprs, syms, def_reads):
+    """Substitute the unit's own definitions into each other (their order is acyclic),
+    in as many passes as their chains of reads need (``def_reads``: definition -> the
+    definitions it reads)."""
+    own = set(keys)
+    passes = substitution_passes({i: def_reads[i] & own for i in keys})
+    if not passes:
         return exprs
     Z = ca.vertcat(*[syms[i] for i in keys])
     E = exprs
-    for _ in range(len(keys) + 1):
-        if not ca.depends_on(E, Z):
-            break
+    for _ in range(passes):
         E = ca.substitute(E, Z, E)
     return E
 
 
-def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_vars,
+def _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads):
+    """A unit's outputs (its definitions ``outs_d`` read elsewhere, then its rows ``rk``)
+    with its definitions ``dk``, which read each other, substituted."""
+    E = _resolve(dk, ca.vertcat(*[defs[i] for i in dk]), syms, def_reads)
+    resolved = dict(zip(dk, ca.vertsplit(E)))
+    R = ca.vertcat(*[rows[r] for r in rk]) if rk else ca.SX(0, 1)
+    if rk:
+        R = ca.substitute(R, ca.vertcat(*[syms[i] for i in dk]), E)
+    return ca.vertcat(*[resolved[i] for i in outs_d], R)
+
+
+def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_owner, ode_vars,
                   owner_type, n_fixed, nx, nz, np_):
     """Build the :class:`GroupedDAE`.
 
@@ -466,7 +484,8 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
     index; ``slot``: variable index -> W position for states and unknowns, and
     element_hash -> W position for parameters and t (key ``("h", hash)``);
     ``defs``: variable index -> defining expression (aliases substituted, definitions
-    not); ``def_owner``: variable index -> owner path; ``rows``/``row_owner``: the
+    not); ``def_reads``: variable index -> the definitions its expression reads;
+    ``def_owner``: variable index -> owner path; ``rows``/``row_owner``: the
     implicit algebraic rows in their final order and their owners; ``ode_vars``: per state
     the variable index of its derivative; ``owner_type``: owner path -> class name.
     """
@@ -483,8 +502,9 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
 
     # unit graph: A reads a definition of B
     nU = len(owners)
-    read_defs = [_defs_read(index, def_unit, [defs[i] for i in unit_defs[u]]
-                            + [rows[r] for r in unit_rows[u]]) for u in range(nU)]
+    read_defs = [set().union(*[def_reads[i] for i in unit_defs[u]])
+                 | _defs_read(index, def_unit, [rows[r] for r in unit_rows[u]])
+                 for u in range(nU)]
     reads = [{def_unit[j] for j in read_defs[u]} - {u} for u in range(nU)]
     # merge cycles (strongly connected units)
     ii = [u for u in range(nU) for _ in reads[u]]
@@ -529,16 +549,12 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
     for k, ms in enumerate(merged):
         dk = [i for u in ms for i in unit_defs[u]]
         rk = [r for u in ms for r in unit_rows[u]]
-        # the unit's definitions read each other (else substituting them changes nothing)
-        inner = dk and not read_defs[ms[0]].isdisjoint(dk) if len(ms) == 1 else bool(dk)
-        E = ca.vertcat(*[defs[i] for i in dk]) if dk else ca.SX(0, 1)
-        E = _resolve(dk, E, syms) if inner else E
-        resolved = dict(zip(dk, ca.vertsplit(E))) if dk else {}
-        R = ca.vertcat(*[rows[r] for r in rk]) if rk else ca.SX(0, 1)
-        if inner and rk:
-            R = ca.substitute(R, ca.vertcat(*[syms[i] for i in dk]), E)
         outs_d = [i for i in dk if i in needed]
-        out = ca.vertcat(*[resolved[i] for i in outs_d], R)
+        # the unit reads its own definitions (else substituting them changes nothing)
+        if dk and (len(ms) > 1 or not read_defs[ms[0]].isdisjoint(dk)):
+            out = _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads)
+        else:  # one concatenation: CasADi's calls cost tens of us each, whatever their size
+            out = ca.vertcat(*[defs[i] for i in outs_d], *[rows[r] for r in rk])
         if out.numel() == 0:
             continue
         inputs = ca.symvar(out)

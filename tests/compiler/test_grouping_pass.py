@@ -3,6 +3,8 @@ is found from CasADi's print of its algorithm, which must partition the units ex
 their instruction lists do, and give the same templates as the pass did before it
 (issue 23: the pass's cost per instance)."""
 
+import hashlib
+
 import casadi as ca
 import pytest
 from ltdmodel.studies.rigs import build_train
@@ -122,3 +124,37 @@ def test_operations_printed_alike_are_not_taken_from_the_print():
     sure = grouping._unambiguous_ops()
     assert ca.OP_POW not in sure and ca.OP_CONSTPOW not in sure
     assert {ca.OP_MUL, ca.OP_SIN, ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT} <= sure
+
+
+def _digest(text):
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def grouped_digest(g):
+    """A hash of everything a GroupedDAE holds: each template's serialisation, owners,
+    gather, base and level; the levels, the ode/alg indices, W's length, the constants."""
+    return _digest(repr((
+        [(x.name, x.template.serialize(), x.owners, x.gather.tolist(), x.base, x.level)
+         for x in g.groups],
+        g.levels, g.ode_index.tolist(), g.alg_index.tolist(), g.n_work,
+        g.constants.tobytes().hex())))
+
+
+#: (residual, observables, grouped DAE) digests of the compile passes' output before the
+#: cost-per-instance work of issue 23 (the flat residual's serialisation is what the
+#: compiled library's key, ltdmodel.codegen.library.grouped_key, hashes); regenerate with
+#: ``m = ltd.compile(TRAINS[name]()); _digest(m.residual_function().serialize()), ...``
+#: after a change that is meant to change the model
+DIGESTS = {
+    "wedge": ("7588b434c0e8a1f5", "c6ff080e35b974db", "9776050689df2c62"),
+    "lookup": ("ac87e6d976a31dee", "d13af71f879780bc", "1a9539fceec594ad"),
+    "pneumatic": ("cbe5560f34678181", "53f4e4186e4f982a", "35db697388311ca7"),
+}
+
+
+@pytest.mark.parametrize("train", list(DIGESTS))
+def test_the_model_and_its_library_key_are_those_of_the_passes_before(train):
+    m = ltd.compile(TRAINS[train]())
+    assert (_digest(m.residual_function().serialize()),
+            _digest(m.observable_function().serialize()),
+            grouped_digest(m.grouped)) == DIGESTS[train]
