@@ -364,10 +364,11 @@ def _unambiguous_ops():
 
 
 class _Structures:
-    """The key of a unit's template: ``(level, signature)`` (:func:`_signature`: units
-    equal up to their constants share it), or, for units that call other functions,
-    ``(level, serialisation)`` of the unit on canonical input symbols (a call's instruction
-    does not name the function called: such units share a template only when identical).
+    """The key of a unit's template, ``(level, number)``: one number per signature
+    (:func:`_signature`: units equal up to their constants share it), or, for units that
+    call other functions, per serialisation of the unit on canonical input symbols (a
+    call's instruction does not name the function called: such units share a template
+    only when identical).
 
     The signature is read once per printed algorithm (:func:`_printed`, constants left
     out); a unit printed as one read before has that signature, once the operations
@@ -376,20 +377,25 @@ class _Structures:
     cost ~1 ms per unit and the canonical serialisation ~0.6 ms; the print costs ~0.1 ms."""
 
     def __init__(self):
-        self.printed = {}  # (level, n_in, n_out, print) -> (signature, constants' k, checks)
-        self.serialised = {}  # (level, canonical serialisation) -> _signature
+        self.printed = {}  # (level, n_in, n_out, print) -> (key, constants' k, checks)
+        self.serialised = {}  # (level, canonical serialisation) -> (key, _signature)
+        self.numbers = {}  # (level, signature) -> key
         self.canon = ca.SX.sym("c", 64)
+
+    def _number(self, level, structure):
+        return self.numbers.setdefault((level, structure), (level, len(self.numbers)))
 
     def key(self, level, f):
         """``(key, constants, calls)`` of the unit function ``f`` at ``level``."""
         text = _printed(f)
         known = self.printed.get((level, f.size1_in(0), f.size1_out(0), text))
         if known is not None and all(f.instruction_id(k) == op for k, op in known[2]):
-            sig, const_k, _ = known
-            return (level, sig), [f.instruction_constant(k) for k in const_k], False
+            key, const_k, _ = known
+            return key, [f.instruction_constant(k) for k in const_k], False
         sig, consts, calls = _signature(f)
         if calls:
             return self._serialised(level, f)
+        key = self._number(level, sig)
         if text is not None and known is None:
             ops = [o for o, _, _ in sig[2]]
             const_k = [k for k, o in enumerate(ops) if o == ca.OP_CONST]
@@ -398,8 +404,8 @@ class _Structures:
                 sure = _unambiguous_ops()
                 checks = [(k, o) for k, o in enumerate(ops) if o not in sure]
                 self.printed[(level, f.size1_in(0), f.size1_out(0), text)] = (
-                    sig, const_k, checks)
-        return (level, sig), consts, False
+                    key, const_k, checks)
+        return key, consts, False
 
     def _serialised(self, level, f):
         """Units with calls: keyed by their serialisation on canonical inputs."""
@@ -409,9 +415,9 @@ class _Structures:
         c = self.canon[:n_in]
         skey = (level, ca.Function("u", [c], [f(c)]).serialize())
         if skey not in self.serialised:
-            self.serialised[skey] = _signature(f)
-        _, consts, calls = self.serialised[skey]
-        return skey, consts, calls
+            self.serialised[skey] = (self._number(level, skey), _signature(f))
+        key, (_, consts, calls) = self.serialised[skey]
+        return key, consts, calls
 
 
 def _rebuild(f, lift):
@@ -543,7 +549,7 @@ def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_ow
         needed.update(j for j in read_defs[u] if mid[def_unit[j]] != mid[u])
 
     # ---- templates: one per structure and level ----------------------------------------
-    pending = defaultdict(list)  # (level, signature) -> instances
+    pending = defaultdict(list)  # (level, structure number) -> instances
     kinds = {}
     structures = _Structures()
     for k, ms in enumerate(merged):
