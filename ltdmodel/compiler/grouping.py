@@ -328,15 +328,44 @@ def _signature(f):
 _CONST_LINE = re.compile(r" = [^@\[\](){};\n]+;$", re.M)
 
 
-def _printed(f):
+#: a number's line, as CasADi prints a constant ("@3 = -1.5;", "@4 = 1e-06;", "@5 = inf;")
+_NUMBER_LINE = re.compile(r" = -?(?:\d+(?:\.\d*)?(?:e[-+]\d+)?|inf|nan);$", re.M)
+#: the other lines of a name only: a free variable's ("@6 = veh1.v;")
+_NAME_LINE = re.compile(r" = (?!C;)[^@\[\](){};\n]+;$", re.M)
+
+
+def _body(f):
     """The algorithm of the SX Function ``f`` as CasADi prints it (one line per
     instruction: operation, work registers, input and output positions; made in one call
-    in C++), the constants' values replaced by ``C``; None if it is not one line per
-    instruction."""
+    in C++); None if it is not one line per instruction."""
     body = f.str(True).partition("\nAlgorithm:\n")[2]
-    if body.count("\n") + 1 != f.n_instructions():
+    return body if body.count("\n") + 1 == f.n_instructions() else None
+
+
+def _printed(f):
+    """:func:`_body` with the constants' values replaced by ``C``."""
+    body = _body(f)
+    return None if body is None else _CONST_LINE.sub(" = C;", body)
+
+
+def _printed_free(h, n_free):
+    """:func:`_body` of ``h``, whose inputs are its ``n_free`` free variables, with the
+    constants' values replaced by ``C`` and the variables' names by ``P`` (the k-th such
+    line is the k-th variable of ``h.free_sx()``: the print of ``h`` with them as its
+    input vector has ``input[0][k]`` there); None unless every variable was found by its
+    name (a name that reads as a number, or has brackets)."""
+    body = _body(h)
+    if body is None:
         return None
-    return _CONST_LINE.sub(" = C;", body)
+    text, n = _NAME_LINE.subn(" = P;", _NUMBER_LINE.sub(" = C;", body))
+    return text if n == n_free else None
+
+
+def _as_inputs(text):
+    """:func:`_printed_free`'s text as :func:`_printed` prints the same function with its
+    free variables as the input vector."""
+    k = iter(range(text.count(" = P;")))
+    return re.sub(r" = P;$", lambda m: f" = input[0][{next(k)}];", text, flags=re.M)
 
 
 @lru_cache(maxsize=1)
@@ -385,27 +414,31 @@ class _Structures:
     def _number(self, level, structure):
         return self.numbers.setdefault((level, structure), (level, len(self.numbers)))
 
-    def key(self, level, f):
-        """``(key, constants, calls)`` of the unit function ``f`` at ``level``."""
-        text = _printed(f)
-        known = self.printed.get((level, f.size1_in(0), f.size1_out(0), text))
-        if known is not None and all(f.instruction_id(k) == op for k, op in known[2]):
+    def key(self, level, h, inputs, out):
+        """``(key, constants, calls, f)`` of a unit: ``h`` the function of its outputs
+        ``out`` with its inputs as free variables (``inputs``, ``h.free_sx()``); ``f`` is
+        its function of the input vector, built for the first unit of each structure (the
+        template's: a structure's key is made only here), else None."""
+        text = _printed_free(h, len(inputs))
+        known = self.printed.get((level, len(inputs), h.size1_out(0), text))
+        if known is not None and all(h.instruction_id(k) == op for k, op in known[2]):
             key, const_k, _ = known
-            return key, [f.instruction_constant(k) for k in const_k], False
+            return key, [h.instruction_constant(k) for k in const_k], False, None
+        f = ca.Function("u", [ca.vertcat(*inputs) if inputs else ca.SX(0, 1)], [out])
         sig, consts, calls = _signature(f)
         if calls:
-            return self._serialised(level, f)
+            return (*self._serialised(level, f), f)
         key = self._number(level, sig)
-        if text is not None and known is None:
+        if text is not None and known is None and _as_inputs(text) == _printed(f):
             ops = [o for o, _, _ in sig[2]]
             const_k = [k for k, o in enumerate(ops) if o == ca.OP_CONST]
             if const_k == [k for k, line in enumerate(text.split("\n"))
                            if line.endswith(" = C;")]:
                 sure = _unambiguous_ops()
                 checks = [(k, o) for k, o in enumerate(ops) if o not in sure]
-                self.printed[(level, f.size1_in(0), f.size1_out(0), text)] = (
+                self.printed[(level, len(inputs), h.size1_out(0), text)] = (
                     key, const_k, checks)
-        return key, consts, False
+        return key, consts, False, f
 
     def _serialised(self, level, f):
         """Units with calls: keyed by their serialisation on canonical inputs."""
@@ -563,15 +596,15 @@ def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_ow
             out = ca.vertcat(*[defs[i] for i in outs_d], *[rows[r] for r in rk])
         if out.numel() == 0:
             continue
-        inputs = ca.symvar(out)
+        # one sort of the unit's graph gives its inputs (in symvar's order) and its print
+        free = ca.Function("u", [], [out], {"allow_free": True})
+        inputs = free.free_sx()
         slots = []
         for s in inputs:
             h = s.element_hash()
             j = index.get(h)
             slots.append(("v", j) if j is not None else ("h", h))
-        insym = ca.vertcat(*inputs) if inputs else ca.SX(0, 1)
-        f = ca.Function("u", [insym], [out])
-        key, consts, calls = structures.key(level[k], f)
+        key, consts, calls, f = structures.key(level[k], free, inputs, out)
         kinds.setdefault(key, owner_type.get(owners[ms[0]], "Component"))
         pending[key].append({"name": "+".join(owners[u] for u in ms), "slots": slots,
                              "consts": consts, "calls": calls, "f": f, "outs": outs_d,

@@ -28,10 +28,11 @@ def test_printed_keys_partition_the_units_as_their_instruction_lists(train, monk
     seen = []
     key = grouping._Structures.key
 
-    def recording(self, level, f):
-        out = key(self, level, f)
-        seen.append((out, level, grouping._signature(f)))
-        return out
+    def recording(self, level, free, inputs, out):
+        found = key(self, level, free, inputs, out)
+        f = ca.Function("u", [ca.vertcat(*inputs) if inputs else ca.SX(0, 1)], [out])
+        seen.append((found[:3], level, grouping._signature(f)))
+        return found
 
     monkeypatch.setattr(grouping._Structures, "key", recording)
     ltd.compile(TRAINS[train]()).grouped  # noqa: B018 - runs the pass
@@ -88,19 +89,25 @@ def test_the_templates_are_those_of_the_pass_before(train):
 
 
 def _unit(name, out, n_in):
+    """(free-variable function, inputs, outputs) of a unit, as the pass makes them."""
     x = ca.SX.sym(name, n_in)
-    return ca.Function("u", [x], [out(x)])
+    e = out(x)
+    free = ca.Function("u", [], [e], {"allow_free": True})
+    return free, free.free_sx(), e
 
 
 def test_units_equal_up_to_constants_share_a_key_and_keep_their_constants():
     s = grouping._Structures()
-    a = s.key(0, _unit("a", lambda x: ca.sin(x[0]) * 3.5 + x[1], 2))
-    b = s.key(0, _unit("b", lambda x: ca.sin(x[0]) * -1.25 + x[1], 2))
-    other_op = s.key(0, _unit("c", lambda x: ca.cos(x[0]) * 3.5 + x[1], 2))
-    other_wiring = s.key(0, _unit("d", lambda x: ca.sin(x[1]) * 3.5 + x[0], 2))
-    other_level = s.key(1, _unit("e", lambda x: ca.sin(x[0]) * 3.5 + x[1], 2))
-    assert a[0] == b[0]
+    a = s.key(0, *_unit("a", lambda x: ca.sin(x[0] * x[1]) * 3.5 + x[0], 2))
+    b = s.key(0, *_unit("b", lambda x: ca.sin(x[0] * x[1]) * -1.25 + x[0], 2))
+    # the same up to the order of the inputs (which the gather maps): the same template
+    swapped = s.key(0, *_unit("s", lambda x: ca.sin(x[1] * x[0]) * 3.5 + x[1], 2))
+    other_op = s.key(0, *_unit("c", lambda x: ca.cos(x[0] * x[1]) * 3.5 + x[0], 2))
+    other_wiring = s.key(0, *_unit("d", lambda x: ca.sin(x[0] * x[1]) * 3.5 + x[1], 2))
+    other_level = s.key(1, *_unit("e", lambda x: ca.sin(x[0] * x[1]) * 3.5 + x[0], 2))
+    assert a[0] == b[0] == swapped[0]
     assert (a[1], b[1]) == ([3.5], [-1.25])
+    assert a[3] is not None and b[3] is None  # the template's function, built once
     assert len({a[0], other_op[0], other_wiring[0], other_level[0]}) == 4
 
 
@@ -111,9 +118,9 @@ def test_units_that_call_a_function_share_a_key_only_with_the_same_function():
     sine = ca.Function("table", [y], [ca.sin(y)], {"never_inline": True})
     cosine = ca.Function("table", [y], [ca.cos(y)], {"never_inline": True})
     s = grouping._Structures()
-    a = s.key(0, _unit("a", lambda x: sine(x[0]) * 2, 1))
-    b = s.key(0, _unit("b", lambda x: sine(x[0]) * 2, 1))
-    c = s.key(0, _unit("c", lambda x: cosine(x[0]) * 2, 1))
+    a = s.key(0, *_unit("a", lambda x: sine(x[0]) * 2, 1))
+    b = s.key(0, *_unit("b", lambda x: sine(x[0]) * 2, 1))
+    c = s.key(0, *_unit("c", lambda x: cosine(x[0]) * 2, 1))
     assert a[2] and b[2] and c[2]
     assert a[0] == b[0] != c[0]
 
