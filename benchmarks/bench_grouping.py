@@ -128,6 +128,21 @@ def report(case, r):
     return lines
 
 
+def table(results):
+    """The table of docs/architecture.md ("The passes' cost per instance"): the fastest
+    run of each pass, old and new (tests/docs/test_quoted_results.py checks it is this)."""
+    lines = ["| case | grouping old (s) | new (s) | per instance old (ms) | new (ms) "
+             "| assemble old (s) | new (s) | definitions old (s) | new (s) |",
+             "|---" * 9 + "|"]
+    for case, r in results.items():
+        g, a, d = (r["phases"][p] for p in ("grouping", "assemble", "definitions"))
+        per = [1e3 * g[k] / r["instances"] for k in ("old_min", "new_min")]
+        lines.append(f"| {case} | {g['old_min']:.2f} | {g['new_min']:.2f} | {per[0]:.2f} | "
+                     f"{per[1]:.2f} | {a['old_min']:.2f} | {a['new_min']:.2f} | "
+                     f"{d['old_min']:.2f} | {d['new_min']:.2f} |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=tuple(CASES))

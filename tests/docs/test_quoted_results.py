@@ -225,3 +225,15 @@ def test_the_outputs_regression_block_is_that_of_bench_outputs_a_json():
     doc = bench.DOC.read_text()
     block = doc[doc.index(bench.BEGIN_A) + len(bench.BEGIN_A):doc.index(bench.END_A)]
     assert block.strip() == bench.render_a(results).strip()
+
+
+def test_the_passes_cost_table_is_that_of_bench_grouping_json():
+    """docs/architecture.md "The passes' cost per instance" quotes the committed run of
+    benchmarks/bench_grouping.py, and that run made the same model with the old passes
+    and the new."""
+    import benchmarks.bench_grouping as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    assert all(r["identical"] for r in results.values())
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    assert bench.table(results) in doc
