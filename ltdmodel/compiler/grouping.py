@@ -399,11 +399,13 @@ class _Structures:
     call's instruction does not name the function called: such units share a template
     only when identical).
 
-    The signature is read once per printed algorithm (:func:`_printed`, constants left
-    out); a unit printed as one read before has that signature, once the operations
-    whose print is not theirs alone (:func:`_unambiguous_ops`) are checked, and its own
-    constants (read at the constant instructions).  The instruction list, read in Python,
-    cost ~1 ms per unit and the canonical serialisation ~0.6 ms; the print costs ~0.1 ms."""
+    The signature is read once per printed algorithm (:func:`_printed_free`: constants
+    and names left out); a unit printed as one read before has that signature, once the
+    operations whose print is not theirs alone (:func:`_unambiguous_ops`) are checked,
+    and its own constants (read at the constant instructions).  Read for every unit, the
+    instruction list (three SWIG calls an instruction) cost about 1 ms per brake
+    cylinder, and the canonical serialisation that found units equal about 0.6 ms; the
+    print costs about 1 us per instruction."""
 
     def __init__(self):
         self.printed = {}  # (level, n_in, n_out, print) -> (key, constants' k, checks)
