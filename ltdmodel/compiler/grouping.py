@@ -376,7 +376,8 @@ def _unambiguous_ops():
     printed the same form (``pow`` is both OP_POW and OP_CONSTPOW)."""
     x, y, c = ca.SX.sym("x"), ca.SX.sym("y"), ca.SX(2.5)
     made = []
-    for op in sorted({getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}):
+    ops = {getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}
+    for op in sorted(o for o in ops if isinstance(o, int)):
         for args in ((x,), (x, y), (x, c), (c, x)):
             try:
                 made.append(ca.SX.unary(op, x) if len(args) == 1 else ca.SX.binary(op, *args))
