@@ -71,7 +71,8 @@ BEFORE = {
                    ("PneumaticCylinder_0", 6, 12, 2, 100, 1), ("Vehicle_1", 1, 9, 1, 36, 1),
                    ("PipeSegment_0", 1, 16, 5, 210, 2), ("PipeSegment_1", 6, 18, 6, 280, 2),
                    ("Vehicle_2", 5, 9, 1, 36, 2), ("PipeSegment_2", 1, 16, 6, 276, 2),
-                   ("Vehicle_3", 1, 8, 1, 35, 2)], 0, 487),
+                   ("Vehicle_3", 1, 8, 1, 35, 2)], 0, 486),  # 487 before
+    # pipe_polytropic_exponent was dropped from the heat-transfer pipe's parameters
     "box-tables": ([("Train_0", 1, 1, 1, 2, 0), ("Locomotive_0", 2, 7, 2, 368, 0),
                     ("BrakeCylinder_0", 6, 27, 2, 192, 0),
                     ("WedgeSpringGear_0", 3, 18, 3, 1099, 0),
@@ -155,7 +156,9 @@ def grouped_digest(g):
 DIGESTS = {
     "wedge": ("7588b434c0e8a1f5", "c6ff080e35b974db", "9776050689df2c62"),
     "lookup": ("ac87e6d976a31dee", "d13af71f879780bc", "1a9539fceec594ad"),
-    "pneumatic": ("cbe5560f34678181", "53f4e4186e4f982a", "35db697388311ca7"),
+    # pneumatic: regenerated when pipe_polytropic_exponent became a parameter of the
+    # polytropic pipe only (one parameter fewer: p and the work vector one shorter)
+    "pneumatic": ("e50acf580cdb8612", "f56f99503b3fb4be", "9ff7687eec55bbc7"),
 }
 
 
