@@ -12,7 +12,9 @@ Environment variables:
 * ``LTDMODEL_CACHE``: the folder of compiled libraries (:func:`cache_dir`; default
   ``~/.cache/ltdmodel``);
 * ``LTDMODEL_MODEL_CACHE``: "0" turns the whole-model cache of the run path off
-  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`).
+  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`);
+* ``LTDMODEL_CSV_WRITER``: "arrow", "python" or "auto", how ``Result.to_csv`` writes its
+  numbers (:func:`csv_writer`; default :data:`CSV_WRITER`).
 """
 
 import os
@@ -143,6 +145,12 @@ OUTPUT_THREADS = 2
 #: rows of a CSV made into text at once (``Result.to_csv``): as Python floats and strings a
 #: value takes ~100 bytes, so 1,024 rows of 88 columns ~9 MB
 CSV_ROWS = 1024
+#: how ``Result.to_csv`` makes its numbers' text: "arrow" (pyarrow's CSV writer, in C: the
+#: shortest text that reads back to the same double, ~3x faster than "python" on a run's
+#: two million numbers), "python" (Python's ``repr`` of each number, the text of the csv
+#: module), "auto": "arrow" where pyarrow is installed (the ``tables`` extra), else "python"
+CSV_WRITER = "auto"
+CSV_WRITERS = ("auto", "arrow", "python")
 #: processes that make a run's CSV text and its figures at once (this one and forked
 #: children, ltdmodel.solvers.forked; 1: all here), while a core is idle
 #: (``forked.default_workers``)
@@ -165,6 +173,12 @@ MAX_OUTPUT_TIMES = 10**7
 def codegen_enabled():
     """False when ``LTDMODEL_CODEGEN`` is "0" (the virtual machine forced), else True."""
     return os.environ.get("LTDMODEL_CODEGEN", "") != "0"
+
+
+def csv_writer():
+    """``LTDMODEL_CSV_WRITER`` if set, else :data:`CSV_WRITER` (one of CSV_WRITERS; the
+    reader, ``Result.to_csv``, checks it)."""
+    return os.environ.get("LTDMODEL_CSV_WRITER", "") or CSV_WRITER
 
 
 def cache_dir():

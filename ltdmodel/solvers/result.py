@@ -2,13 +2,14 @@
 
 import csv
 import functools
+import io
 import os
 import shutil
 import zipfile
 
 import numpy as np
 
-from ltdmodel.config import CSV_ROWS, NPZ_NAMES_PER_PASS
+from ltdmodel.config import CSV_ROWS, CSV_WRITERS, NPZ_NAMES_PER_PASS, csv_writer
 from ltdmodel.errors import ModelError
 from ltdmodel.solvers.forked import can_fork, default_workers, in_forks
 from ltdmodel.solvers.outputs import Selection
@@ -114,28 +115,34 @@ class Result:
                 self.model.observable_index(n)  # raises with suggestions
         return names
 
-    def to_csv(self, path, names=None, chunk=None, workers=None):
+    def to_csv(self, path, names=None, chunk=None, workers=None, writer=None):
         """Write ``t`` and the chosen quantities (default all) as CSV, units in the header.
 
         The values are computed and written one chunk of output times at a time
-        (:meth:`selection`), each number as Python's ``repr`` (the shortest text that
-        reads back to the same double, as the csv module writes it), so memory stays at
-        one chunk however long the run.  The text of ``workers`` consecutive parts of the
-        run (default ``ltdmodel.solvers.forked.default_workers()``: 2 while a core is
-        idle) is made at once, the first here, the others in forked processes each into a
-        file of its own beside ``path``, appended in order: the same file."""
+        (:meth:`selection`), so memory stays at one chunk however long the run.  Each
+        number is the shortest text that reads back to the same double, made by
+        ``writer`` (default ``ltdmodel.config.csv_writer()``, "auto"): "arrow", pyarrow's
+        CSV writer (in C; integers without ".0", exponents as ``1e-7``), or "python",
+        Python's ``repr`` (as the csv module writes it); "auto" is "arrow" where pyarrow
+        is installed.  The text of ``workers`` consecutive parts of the run (default
+        ``ltdmodel.solvers.forked.default_workers()``: 2 while a core is idle) is made at
+        once, the first here, the others in forked processes each into a file of its own
+        beside ``path``, appended in order: the same file."""
         names = self._columns(names)
+        rows = csv_rows(writer)
         info = self.model.info
         n = self.t.size
         parts = max(1, min(default_workers() if workers is None else int(workers), n))
         if not can_fork():
             parts = 1
         bounds = [n * k // parts for k in range(parts + 1)]
-        with open(path, "w", newline="") as fh:
-            csv.writer(fh).writerow(["t [s]"] + [f"{n} [{info[n].unit}]" if n in info else n
+        header = io.StringIO(newline="")
+        csv.writer(header).writerow(["t [s]"] + [f"{n} [{info[n].unit}]" if n in info else n
                                                  for n in names])
+        with open(path, "wb") as fh:
+            fh.write(header.getvalue().encode())
             fh.flush()  # nothing buffered is inherited by a forked part
-            tasks = [functools.partial(self._csv_part, path, names, chunk, k, a, b,
+            tasks = [functools.partial(self._csv_part, path, names, chunk, rows, k, a, b,
                                        fh if k == 0 else None)
                      for k, (a, b) in enumerate(zip(bounds, bounds[1:]))]
             done = in_forks(tasks, parts)
@@ -145,30 +152,26 @@ class Result:
                         raise part
                 for k, part in enumerate(done[1:], start=1):
                     if isinstance(part, Exception):  # a worker that failed: its rows here
-                        self._csv_part(path, names, chunk, k, bounds[k], bounds[k + 1], fh)
+                        self._csv_part(path, names, chunk, rows, k, bounds[k],
+                                       bounds[k + 1], fh)
                         continue
-                    with open(part, newline="") as src:
+                    with open(part, "rb") as src:
                         shutil.copyfileobj(src, fh)
             finally:
                 for part in done[1:]:
                     if isinstance(part, str) and os.path.exists(part):
                         os.remove(part)
 
-    def _csv_part(self, path, names, chunk, k, a, b, fh=None):
-        """The CSV rows of the output times a..b, into ``fh`` or (``fh`` None) into the
-        file ``path.part{k}``, whose name is returned."""
+    def _csv_part(self, path, names, chunk, rows, k, a, b, fh=None):
+        """The CSV rows of the output times a..b, made by ``rows`` (:func:`csv_rows`), into
+        the binary file ``fh`` or (``fh`` None) into the file ``path.part{k}``, whose name
+        is returned."""
         part = None if fh is not None else f"{path}.part{k}"
-        out = fh if fh is not None else open(part, "w", newline="")
+        out = fh if fh is not None else open(part, "wb")
         try:
-            row = ",".join(["%r"] * (len(names) + 1))
             sel = self.selection(names, chunk, self._memo)
             for c0, c1, Y in sel.chunks(self, a, b):
-                # the text of CSV_ROWS rows at a time: as Python floats and text a row
-                # takes ~100 bytes a value, 10x its values in the chunk
-                for r0 in range(0, c1 - c0, CSV_ROWS):
-                    r1 = min(r0 + CSV_ROWS, c1 - c0)
-                    block = np.vstack([self.t[None, c0 + r0:c0 + r1], Y[:, r0:r1]]).T.tolist()
-                    out.write("".join([row % tuple(r) + "\r\n" for r in block]))
+                out.write(rows(self.t[c0:c1], Y))
         finally:
             if fh is None:
                 out.close()
@@ -198,6 +201,55 @@ class Result:
     def __repr__(self):
         return (f"Result({self.model.name!r}, t = {self.t[0]:g}..{self.t[-1]:g} s, "
                 f"{self.stats.get('nsteps', '?')} steps, {self.wall_time:.3f} s wall)")
+
+
+def csv_rows(writer=None):
+    """The function ``rows(t, Y) -> bytes`` of CSV rows (a time of ``t``, then its column
+    of ``Y``) of the CSV writer ``writer`` (see :meth:`Result.to_csv`; None:
+    ``ltdmodel.config.csv_writer()``); a ModelError for a writer that is not one, or
+    "arrow" without pyarrow."""
+    asked = csv_writer() if writer is None else writer
+    if asked not in CSV_WRITERS:
+        raise ModelError(f"to_csv: CSV writer {asked!r} is not one of "
+                         f"{', '.join(CSV_WRITERS)} (writer= or LTDMODEL_CSV_WRITER)")
+    if asked == "python":
+        return _python_rows
+    try:
+        import pyarrow  # noqa: F401 - the arrow writer's dependency
+    except ImportError as err:
+        if asked == "auto":
+            return _python_rows
+        raise ModelError("to_csv: the CSV writer 'arrow' needs pyarrow: pip install "
+                         "pyarrow (or the tables extra), or writer 'python'") from err
+    return _arrow_rows
+
+
+def _python_rows(t, Y):
+    """The rows as Python's ``repr`` of each number (the csv module's text),
+    CSV_ROWS at a time: as Python floats and text a row takes ~100 bytes a value."""
+    row = ",".join(["%r"] * (Y.shape[0] + 1))
+    text = []
+    for r0 in range(0, t.size, CSV_ROWS):
+        block = np.vstack([t[None, r0:r0 + CSV_ROWS], Y[:, r0:r0 + CSV_ROWS]]).T.tolist()
+        text.append("".join([row % tuple(r) + "\r\n" for r in block]).encode())
+    return b"".join(text)
+
+
+def _arrow_rows(t, Y):
+    """The rows by pyarrow's CSV writer (C++: each double's shortest round-trip text,
+    without a header, CRLF as the csv module).  Each column is handed over as its numpy
+    buffer (``pyarrow.array`` of a numpy array would import pandas: 0.3 s, 50 MB)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    columns = [t] + list(Y)
+    arrays = [pa.Array.from_buffers(pa.float64(), c.size,
+                                    [None, pa.py_buffer(np.ascontiguousarray(c, float))])
+              for c in columns]
+    table = pa.Table.from_arrays(arrays, names=[str(k) for k in range(len(arrays))])
+    sink = pa.BufferOutputStream()
+    pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, eol="\r\n"))
+    return memoryview(sink.getvalue())
 
 
 def _npz_entry(zf, name, array):

@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import math
+from decimal import Decimal
 
 import numpy as np
 import pytest
@@ -123,16 +124,96 @@ def old_csv(res, names):
     return fh.getvalue()
 
 
-def test_csv_is_the_old_text_and_reads_back_to_the_same_doubles(run, tmp_path):
+def test_the_python_csv_is_the_old_text_and_reads_back_to_the_same_doubles(run, tmp_path):
     train, res = run
     names = ["veh1.v", "veh2.v"] + train.coupling_force_names() + ["brk2.p", "power_traction"]
     path = tmp_path / "run.csv"
-    res.to_csv(path, names, chunk=13)
+    res.to_csv(path, names, chunk=13, writer="python")
     text = path.read_bytes().decode()
     assert text == old_csv(res, names)
     data = np.loadtxt(path, delimiter=",", skiprows=1)
     np.testing.assert_array_equal(data[:, 0], res.t)
     np.testing.assert_array_equal(data[:, 1:].T, res.evaluate(names))
+
+
+def shortest_digits(text):
+    """The sign, digits and exponent of a number's text, trailing zeros dropped: the
+    same for "1e-05" and "0.00001", for "5.0" and "5"."""
+    return Decimal(text).normalize().as_tuple()
+
+
+def test_the_arrow_csv_has_the_old_header_rows_and_shortest_digits(run, tmp_path):
+    """pyarrow's writer: the same header and rows as the old text, each number with the
+    same shortest digits as Python's repr (its notation may differ: "5", "1e-7")."""
+    pytest.importorskip("pyarrow")
+    train, res = run
+    names = ["veh1.v", "veh2.v"] + train.coupling_force_names() + ["brk2.p", "power_traction"]
+    res.to_csv(tmp_path / "run.csv", names, chunk=13, writer="arrow")
+    new = (tmp_path / "run.csv").read_bytes().decode().split("\r\n")
+    old = old_csv(res, names).split("\r\n")
+    assert new[0] == old[0] and len(new) == len(old) == res.t.size + 2 and new[-1] == ""
+    for a, b in zip(new[1:-1], old[1:-1]):
+        assert [shortest_digits(x) for x in a.split(",")] == [
+            shortest_digits(x) for x in b.split(",")]
+    assert any(a != b for a, b in zip(new, old))  # "0" where repr wrote "0.0", at least
+    data = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(data[:, 0], res.t)
+    np.testing.assert_array_equal(data[:, 1:].T, res.evaluate(names))
+
+
+SPECIAL = [0.0, -0.0, 5.0, 0.1, 1e-5, 1e-7, 1e16, 1.2345678901234568e+17, 1e22, -2.5e-300,
+           5e-324, 1.7976931348623157e308, np.pi, np.nextafter(1.0, 2.0), np.nan, np.inf,
+           -np.inf]
+
+
+@pytest.mark.parametrize("writer", ["python", "arrow"])
+def test_every_double_reads_back_bit_for_bit(run, tmp_path, writer):
+    """Zeros' signs, subnormals, the extremes, NaN and infinities: float(text) is the
+    value (the states of a Result made of them, written by each writer)."""
+    if writer == "arrow":
+        pytest.importorskip("pyarrow")
+    from ltdmodel.solvers.result import Result
+
+    _, res = run
+    n = len(SPECIAL)
+    X = np.zeros((res.model.nx, n))
+    X[0] = SPECIAL
+    X[1] = SPECIAL[::-1]
+    special = Result(res.model, np.arange(n) * 0.1, X, np.zeros((res.model.nz, n)), res.p,
+                     stats={}, wall_time=0.0, build_time=0.0, options={})
+    names = res.model.state_names[:2]
+    special.to_csv(tmp_path / "s.csv", names, writer=writer)
+    rows = (tmp_path / "s.csv").read_text().splitlines()[1:]
+    got = np.array([[float(x) for x in r.split(",")] for r in rows]).T
+    for written, value in zip(got, [special.t, X[0], X[1]]):
+        assert np.array_equal(written, value, equal_nan=True)
+        assert np.array_equal(np.signbit(written), np.signbit(value))
+
+
+def test_the_csv_writer_auto_is_arrow_with_pyarrow_else_python(run, tmp_path, monkeypatch):
+    import sys
+
+    from ltdmodel.solvers.result import csv_rows
+
+    pytest.importorskip("pyarrow")
+    train, res = run
+    names = ["veh1.v"] + train.coupling_force_names()
+    assert csv_rows("auto").__name__ == "_arrow_rows"
+    monkeypatch.setenv("LTDMODEL_CSV_WRITER", "python")
+    assert csv_rows().__name__ == "_python_rows"
+    monkeypatch.delenv("LTDMODEL_CSV_WRITER")
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # as if not installed
+    res.to_csv(tmp_path / "auto.csv", names)
+    assert (tmp_path / "auto.csv").read_bytes().decode() == old_csv(res, names)
+    with pytest.raises(ltd.ModelError) as err:
+        res.to_csv(tmp_path / "arrow.csv", names, writer="arrow")
+    assert str(err.value) == ("to_csv: the CSV writer 'arrow' needs pyarrow: pip install "
+                              "pyarrow (or the tables extra), or writer 'python'")
+    monkeypatch.setenv("LTDMODEL_CSV_WRITER", "fast")
+    with pytest.raises(ltd.ModelError) as err:
+        res.to_csv(tmp_path / "bad.csv", names)
+    assert str(err.value) == ("to_csv: CSV writer 'fast' is not one of auto, arrow, python "
+                              "(writer= or LTDMODEL_CSV_WRITER)")
 
 
 def test_npz_and_dataframe_hold_the_same_values(run, tmp_path):
