@@ -171,7 +171,7 @@ class Result:
         try:
             sel = self.selection(names, chunk, self._memo)
             for c0, c1, Y in sel.chunks(self, a, b):
-                out.write(rows(self.t[c0:c1], Y))
+                rows(out, self.t[c0:c1], Y)
         finally:
             if fh is None:
                 out.close()
@@ -204,10 +204,10 @@ class Result:
 
 
 def csv_rows(writer=None):
-    """The function ``rows(t, Y) -> bytes`` of CSV rows (a time of ``t``, then its column
-    of ``Y``) of the CSV writer ``writer`` (see :meth:`Result.to_csv`; None:
-    ``ltdmodel.config.csv_writer()``); a ModelError for a writer that is not one, or
-    "arrow" without pyarrow."""
+    """The function ``rows(out, t, Y)`` of the CSV writer ``writer`` (see
+    :meth:`Result.to_csv`; None: ``ltdmodel.config.csv_writer()``), which writes the rows
+    (a time of ``t``, then its column of ``Y``) into the binary file ``out``; a ModelError
+    for a writer that is not one, or "arrow" without pyarrow."""
     asked = csv_writer() if writer is None else writer
     if asked not in CSV_WRITERS:
         raise ModelError(f"to_csv: CSV writer {asked!r} is not one of "
@@ -224,32 +224,37 @@ def csv_rows(writer=None):
     return _arrow_rows
 
 
-def _python_rows(t, Y):
-    """The rows as Python's ``repr`` of each number (the csv module's text),
-    CSV_ROWS at a time: as Python floats and text a row takes ~100 bytes a value."""
+def _python_rows(out, t, Y):
+    """Write the rows into the binary file ``out`` as Python's ``repr`` of each number
+    (the csv module's text), CSV_ROWS at a time: as Python floats and text a row takes
+    ~100 bytes a value."""
     row = ",".join(["%r"] * (Y.shape[0] + 1))
-    text = []
     for r0 in range(0, t.size, CSV_ROWS):
         block = np.vstack([t[None, r0:r0 + CSV_ROWS], Y[:, r0:r0 + CSV_ROWS]]).T.tolist()
-        text.append("".join([row % tuple(r) + "\r\n" for r in block]).encode())
-    return b"".join(text)
+        out.write("".join([row % tuple(r) + "\r\n" for r in block]).encode())
 
 
-def _arrow_rows(t, Y):
-    """The rows by pyarrow's CSV writer (C++: each double's shortest round-trip text,
-    without a header, CRLF as the csv module).  Each column is handed over as its numpy
-    buffer (``pyarrow.array`` of a numpy array would import pandas: 0.3 s, 50 MB)."""
+def _arrow_rows(out, t, Y):
+    """Write the rows into the binary file ``out`` by pyarrow's CSV writer (C++: each
+    double's shortest round-trip text, without a header, CRLF as the csv module),
+    CSV_ROWS at a time, in memory of the system allocator (a chunk's text at once, in
+    arrow's own pool, took the 30-vehicle run's peak memory up by 55 MB; now the CSV's
+    peak stays below the summary's).  Each column is handed over as its numpy buffer
+    (``pyarrow.array`` of a numpy array would import pandas: 0.3 s, 50 MB)."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
-    columns = [t] + list(Y)
-    arrays = [pa.Array.from_buffers(pa.float64(), c.size,
-                                    [None, pa.py_buffer(np.ascontiguousarray(c, float))])
-              for c in columns]
-    table = pa.Table.from_arrays(arrays, names=[str(k) for k in range(len(arrays))])
-    sink = pa.BufferOutputStream()
-    pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, eol="\r\n"))
-    return memoryview(sink.getvalue())
+    options = pacsv.WriteOptions(include_header=False, eol="\r\n")
+    pool = pa.system_memory_pool()
+    for r0 in range(0, t.size, CSV_ROWS):
+        columns = [t[r0:r0 + CSV_ROWS]] + [y[r0:r0 + CSV_ROWS] for y in Y]
+        arrays = [pa.Array.from_buffers(pa.float64(), c.size,
+                                        [None, pa.py_buffer(np.ascontiguousarray(c, float))])
+                  for c in columns]
+        table = pa.Table.from_arrays(arrays, names=[str(k) for k in range(len(arrays))])
+        sink = pa.BufferOutputStream(memory_pool=pool)
+        pacsv.write_csv(table, sink, options, memory_pool=pool)
+        out.write(memoryview(sink.getvalue()))
 
 
 def _npz_entry(zf, name, array):

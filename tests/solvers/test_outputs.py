@@ -124,7 +124,11 @@ def old_csv(res, names):
     return fh.getvalue()
 
 
-def test_the_python_csv_is_the_old_text_and_reads_back_to_the_same_doubles(run, tmp_path):
+def test_the_python_csv_is_the_old_text_and_reads_back_to_the_same_doubles(run, tmp_path,
+                                                                          monkeypatch):
+    from ltdmodel.solvers import result as result_mod
+
+    monkeypatch.setattr(result_mod, "CSV_ROWS", 5)  # blocks of rows within the chunks
     train, res = run
     names = ["veh1.v", "veh2.v"] + train.coupling_force_names() + ["brk2.p", "power_traction"]
     path = tmp_path / "run.csv"
@@ -142,10 +146,14 @@ def shortest_digits(text):
     return Decimal(text).normalize().as_tuple()
 
 
-def test_the_arrow_csv_has_the_old_header_rows_and_shortest_digits(run, tmp_path):
+def test_the_arrow_csv_has_the_old_header_rows_and_shortest_digits(run, tmp_path,
+                                                                   monkeypatch):
     """pyarrow's writer: the same header and rows as the old text, each number with the
     same shortest digits as Python's repr (its notation may differ: "5", "1e-7")."""
+    from ltdmodel.solvers import result as result_mod
+
     pytest.importorskip("pyarrow")
+    monkeypatch.setattr(result_mod, "CSV_ROWS", 5)  # blocks of rows within the chunks
     train, res = run
     names = ["veh1.v", "veh2.v"] + train.coupling_force_names() + ["brk2.p", "power_traction"]
     res.to_csv(tmp_path / "run.csv", names, chunk=13, writer="arrow")
