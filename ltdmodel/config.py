@@ -13,6 +13,8 @@ Environment variables:
   ``~/.cache/ltdmodel``);
 * ``LTDMODEL_MODEL_CACHE``: "0" turns the whole-model cache of the run path off
   (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`);
+* ``LTDMODEL_PROGRAM_CACHE``: "0" turns the disk cache of the outputs' numpy programs off
+  (:func:`program_cache_enabled`; default :data:`OUTPUT_PROGRAM_CACHE`);
 * ``LTDMODEL_CSV_WRITER``: "arrow", "python" or "auto", how ``Result.to_csv`` writes its
   numbers (:func:`csv_writer`; default :data:`CSV_WRITER`).
 """
@@ -162,6 +164,16 @@ OUTPUT_WORKERS = 2
 IDLE_CORE = 0.3
 #: selection functions (the expressions of a list of names) kept per model, most recent
 OUTPUT_FUNCTIONS = 32
+#: the numpy programs of selections kept on disk, by a hash of the selection's Function
+#: (its instructions after merging repeats, an .npz of ~0.4 MB for a 30-vehicle summary):
+#: merging the repeats and reading the instructions took ~0.16 s of that summary's
+#: post-processing in every run, loading the file ~0.03 s; ``LTDMODEL_PROGRAM_CACHE=0`` (or
+#: False here) always builds
+OUTPUT_PROGRAM_CACHE = True
+#: the folder of those files, inside :func:`cache_dir`, and the files kept (most recently
+#: used)
+OUTPUT_PROGRAM_FOLDER = "programs"
+OUTPUT_PROGRAM_ENTRIES = 32
 #: names written together when ``Result.to_npz`` streams its arrays into the file
 NPZ_NAMES_PER_PASS = 64
 
@@ -190,6 +202,18 @@ def model_cache_enabled():
     """:data:`MODEL_CACHE`, unless ``LTDMODEL_MODEL_CACHE`` is "0" (off) or "1" (on)."""
     value = os.environ.get("LTDMODEL_MODEL_CACHE", "")
     return {"0": False, "1": True}.get(value, MODEL_CACHE)
+
+
+def program_cache_enabled():
+    """:data:`OUTPUT_PROGRAM_CACHE`, unless ``LTDMODEL_PROGRAM_CACHE`` is "0" (off) or "1"
+    (on)."""
+    value = os.environ.get("LTDMODEL_PROGRAM_CACHE", "")
+    return {"0": False, "1": True}.get(value, OUTPUT_PROGRAM_CACHE)
+
+
+def program_cache_dir():
+    """Directory of the outputs' numpy programs: OUTPUT_PROGRAM_FOLDER in :func:`cache_dir`."""
+    return cache_dir() / OUTPUT_PROGRAM_FOLDER
 
 
 def model_cache_dir():

@@ -27,10 +27,16 @@ the times.
 """
 
 import functools
+import hashlib
+import os
+import tempfile
 import threading
+import zipfile
 from collections import OrderedDict, deque
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from ltdmodel.config import (
@@ -38,8 +44,11 @@ from ltdmodel.config import (
     OUTPUT_CHUNK_BYTES,
     OUTPUT_FUNCTIONS,
     OUTPUT_NUMPY_MIN_TIMES,
+    OUTPUT_PROGRAM_ENTRIES,
     OUTPUT_THREADS,
     OUTPUT_VERIFY_TIMES,
+    program_cache_dir,
+    program_cache_enabled,
 )
 from ltdmodel.solvers.forked import default_workers, in_forks
 from ltdmodel.solvers.vectorised import Program
@@ -50,17 +59,82 @@ _PROGRAMS = OrderedDict()
 
 def program(model, expressions):
     """The :class:`Program` of ``model.selection_function(expressions)``, kept for the last
-    OUTPUT_FUNCTIONS selections (a sweep's repeated summaries build each once)."""
+    OUTPUT_FUNCTIONS selections (a sweep's repeated summaries build each once) and on
+    disk (:func:`cached_program`: the next run of the same model loads it)."""
     f = model.selection_function(expressions)
     key = (id(model), tuple(expressions))
     hit = _PROGRAMS.get(key)
     if hit is not None and hit[0] is f:
         _PROGRAMS.move_to_end(key)
         return hit[1]
-    prog = _PROGRAMS[key] = (f, Program(f))
+    prog = _PROGRAMS[key] = (f, cached_program(f) if program_cache_enabled() else Program(f))
     while len(_PROGRAMS) > OUTPUT_FUNCTIONS:
         _PROGRAMS.popitem(last=False)
     return prog[1]
+
+
+#: the layout of a program's file (part of its key: a new layout never reads an old file)
+PROGRAM_FORMAT = 1
+
+
+def program_path(f, folder=None):
+    """The file of ``f``'s Program in ``folder`` (default ``config.program_cache_dir()``):
+    named by a hash of ``f``'s serialization (its every instruction, constant and name),
+    CasADi's version and PROGRAM_FORMAT."""
+    digest = hashlib.sha256(f.serialize().encode())
+    digest.update(f"casadi {ca.__version__} format {PROGRAM_FORMAT}".encode())
+    return Path(folder or program_cache_dir()) / f"{digest.hexdigest()[:32]}.npz"
+
+
+def cached_program(f, folder=None):
+    """``Program(f)``, its code loaded from :func:`program_path` if a run made it before,
+    else built and saved there (the OUTPUT_PROGRAM_ENTRIES most recently used are kept).
+    A file that does not read is built again; a cache that cannot be written is left
+    alone.  A loaded program is checked like a built one: each evaluation's first times
+    against the VM (:meth:`Selection._matches_vm`)."""
+    path = program_path(f, folder)
+    try:
+        with np.load(path) as saved:
+            prog = Program.from_code(saved)
+        os.utime(path)  # recently used: kept by the eviction
+        return prog
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        pass  # none yet, or unreadable: built again below
+    prog = Program(f)
+    if prog.supported:
+        try:
+            _save_code(path, prog.code)
+            _evict(path.parent)
+        except OSError:
+            pass  # a read-only cache: the program is built again next time
+    return prog
+
+
+def _save_code(path, code):
+    """Write ``code`` to ``path`` atomically (a concurrent run never reads a part)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **code)
+        os.chmod(tmp, 0o644)  # as the libraries beside it (mkstemp makes it private)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _evict(folder):
+    """Remove all but the OUTPUT_PROGRAM_ENTRIES most recently used programs of
+    ``folder``."""
+    used = {}
+    for p in folder.glob("*.npz"):
+        try:
+            used[p] = p.stat().st_mtime_ns
+        except OSError:  # removed meanwhile by another run
+            pass
+    for old in sorted(used, key=used.get, reverse=True)[OUTPUT_PROGRAM_ENTRIES:]:
+        old.unlink(missing_ok=True)
 
 
 class Selection:

@@ -177,6 +177,10 @@ _SPECIAL = {ca.OP_IF_ELSE_ZERO: (_if_else_zero, 2), ca.OP_SIGN: (_sign, 1),
             ca.OP_FMAX: (_first_of_equals(np.fmax), 2)}
 
 
+#: the arrays of a Program's ``code``
+CODE_KEYS = ("op", "i", "o", "const", "rows", "shape")
+
+
 def without_repeats(f):
     """``f`` with its repeated subexpressions computed once (``casadi.cse``: the same
     operation on the same operands, the same values): a train's outputs repeat the route's
@@ -192,22 +196,46 @@ class Program:
     vector shared by all points; one column output), its repeated subexpressions merged
     first (``cse``: :func:`without_repeats`), as numpy operations.
     ``supported``: False when ``f`` has an instruction outside the tables (``reason``
-    names it); ``sz_w``: its work-vector entries (a row each during an evaluation)."""
+    names it); ``sz_w``: its work-vector entries (a row each during an evaluation);
+    ``code``: the instructions as arrays (:meth:`from_code` makes the Program again
+    without ``f``: the disk cache of ltdmodel.solvers.outputs)."""
 
     def __init__(self, f, cse=True):
         if cse:
             f = without_repeats(f)
-        self.f = f
-        self.sz_w = f.sz_w()
-        self.n_out = f.size1_out(0)
+        n = f.n_instructions()
+        # per instruction: op code, up to two input and two output slots (-1: none), the
+        # constant of a constant
+        op, ins, outs, const = [], [], [], [0.0] * n
+        for k in range(n):
+            op.append(f.instruction_id(k))
+            ins.append((*f.instruction_input(k)[:2], -1, -1)[:2])
+            outs.append((*f.instruction_output(k)[:2], -1, -1)[:2])
+            if op[-1] == ca.OP_CONST:
+                const[k] = float(f.instruction_constant(k))
+        self._compile({"op": np.array(op, np.int64), "i": np.array(ins, np.int64).reshape(n, 2),
+                       "o": np.array(outs, np.int64).reshape(n, 2), "const": np.array(const),
+                       "rows": np.asarray(f.sparsity_out(0).row(), np.int64),
+                       "shape": np.array([f.sz_w(), f.size1_out(0)], np.int64)})
+
+    @classmethod
+    def from_code(cls, code):
+        """The Program of the arrays ``code`` (another Program's :attr:`code`)."""
+        prog = cls.__new__(cls)
+        prog._compile({k: np.asarray(code[k]) for k in CODE_KEYS})
+        return prog
+
+    def _compile(self, code):
+        self.code = code
+        self.sz_w, self.n_out = (int(v) for v in code["shape"])
         # the output's row of each of its non-zeros (an observable may be a structural 0)
-        self.rows = f.sparsity_out(0).row()
+        self.rows = code["rows"].tolist()
         self.supported, self.reason = True, ""
         self._plans = {}
         self.steps = []  # (kind, function or value, input slots, output slots)
-        for k in range(f.n_instructions()):
-            op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
-            step = self._step(op, i, o, k)
+        for k, (op, i, o, c) in enumerate(zip(code["op"].tolist(), code["i"].tolist(),
+                                              code["o"].tolist(), code["const"].tolist())):
+            step = self._step(op, i, o, c)
             if step is None:
                 self.supported = False
                 self.reason = f"instruction {k} ({_OP_NAMES.get(op, op)}) has no numpy form"
@@ -215,13 +243,14 @@ class Program:
                 return
             self.steps.append(step)
 
-    def _step(self, op, i, o, k):
+    @staticmethod
+    def _step(op, i, o, const):
         if op == ca.OP_INPUT:
             return ("in", None, i, o)
         if op == ca.OP_OUTPUT:
             return ("out", None, i, o)
         if op == ca.OP_CONST:
-            return ("const", float(self.f.instruction_constant(k)), i, o)
+            return ("const", const, i, o)
         if op in _BINARY:
             return ("op", _BINARY[op], i[:2], o)
         if op in _UNARY:

@@ -440,3 +440,57 @@ def test_an_evaluation_split_over_two_processes_gives_the_same_values(run, monke
     monkeypatch.setattr(outputs_mod, "in_forks", child_fails)
     again = Selection(res.model, names, chunk=16, backend=backend).evaluate(res, workers=2)
     assert np.array_equal(one, again, equal_nan=True)
+
+
+# ---- the numpy programs kept on disk (outputs.cached_program) ---------------------------
+
+
+def test_a_program_saved_by_one_run_is_loaded_by_the_next_with_the_same_values(
+        run, codegen_cache, monkeypatch):
+    from ltdmodel.solvers import outputs
+    from ltdmodel.solvers.vectorised import CODE_KEYS, Program
+
+    train, res = run
+    names = ["s_head", "veh1.v"] + train.coupling_force_names() + ["power_draft_gears"]
+    reference = Selection(res.model, names, backend="VM").evaluate(res)
+    f = res.model.selection_function(Selection(res.model, names).expressions)
+    built = outputs.cached_program(f)  # nothing on disk yet: built, then saved
+    path = outputs.program_path(f)
+    assert path.parent == codegen_cache / "programs" and path.exists()
+    monkeypatch.setattr(Program, "__init__", lambda self, f, cse=True: pytest.fail("built"))
+    loaded = outputs.cached_program(f)
+    assert all(np.array_equal(loaded.code[k], built.code[k]) for k in CODE_KEYS)
+    assert [s[2:] for s in loaded.steps] == [s[2:] for s in built.steps]  # the same slots
+    monkeypatch.setattr(outputs, "_PROGRAMS", outputs.OrderedDict())  # a fresh process
+    sel = Selection(res.model, names, backend="numpy")
+    assert np.array_equal(sel.evaluate(res), reference) and sel.backend == "numpy"
+
+
+def test_an_unreadable_program_file_is_built_again(run, codegen_cache):
+    from ltdmodel.solvers import outputs
+
+    train, res = run
+    f = res.model.selection_function(train.coupling_force_names())
+    path = outputs.program_path(f)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"not an npz")
+    prog = outputs.cached_program(f)
+    assert prog.supported and np.load(path)["op"].size == len(prog.steps)
+
+
+def test_the_program_cache_off_writes_nothing_and_keeps_the_newest(run, codegen_cache,
+                                                                 monkeypatch):
+    from ltdmodel.solvers import outputs
+
+    train, res = run
+    monkeypatch.setattr(outputs, "_PROGRAMS", outputs.OrderedDict())
+    monkeypatch.setenv("LTDMODEL_PROGRAM_CACHE", "0")
+    Selection(res.model, ["cpl1.f"], backend="numpy").evaluate(res)
+    assert not (codegen_cache / "programs").exists()
+    monkeypatch.setattr(outputs, "OUTPUT_PROGRAM_ENTRIES", 2)
+    paths = []
+    for name in train.coupling_force_names():  # one program each, the oldest evicted
+        f = res.model.selection_function([name])
+        outputs.cached_program(f)
+        paths.append(outputs.program_path(f))
+    assert sorted((codegen_cache / "programs").iterdir()) == sorted(paths[-2:])
