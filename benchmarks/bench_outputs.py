@@ -15,10 +15,13 @@
   against the same Function compiled as C: per chunk of output times, and the compile
   time;
 * (e) with (a), in one process on (a)'s run: each lever of the post-processing against
-  its alternative in the same run, as ratios: the summary's one selection by numpy
-  (ltdmodel/solvers/vectorised.py) against the VM (the same values, bit for bit), the CSV
-  by two processes against one (the same bytes), the figures by two processes against
-  one, and each figure's drawing and savefig.
+  its alternative in the same run, as ratios: the summary's numpy program built against
+  loaded from the disk cache (ltdmodel/solvers/outputs.py, ``cached_program``), its one
+  selection by numpy (ltdmodel/solvers/vectorised.py) against the VM and in two processes
+  against one (the same values, bit for bit), the CSV's numbers by pyarrow's writer
+  against Python's ``repr`` (the same doubles read back) and in two processes against
+  one (the same bytes), the figures by two processes against one, and each figure's
+  drawing and savefig.
 
 Each run is its own process (``python -m ltdmodel.cli simulate``), so its peak memory is
 its own (``os.wait4``'s ``ru_maxrss``) and the times are those of its JSON summary
@@ -228,6 +231,7 @@ def phases(tmp):
     from ltdmodel.components.train.lateral import lateral_names
     from ltdmodel.components.train.outputs import brake_timing_names
 
+    from ltdmodel.solvers import outputs
     from ltdmodel.solvers.outputs import Selection, program
 
     train = runner.consist_train(A)
@@ -237,33 +241,58 @@ def phases(tmp):
         ["s_head"] + [f"veh{k}.v" for k in range(1, n + 1)] + train.coupling_force_names()
         + energy_output_names() + lateral_names(train) + brake_timing_names(train, res)))
     out = {"integration_s": res.wall_time, "names": len(names), "load": os.getloadavg()}
+    # the program built (as the first run of a model) and loaded from the disk cache (as
+    # the next); each evaluation in one process (workers=1), the program new to it
+    fresh = {}
+    outputs.cached_program(res.model.selection_function(Selection(res.model, names)
+                                                        .expressions))  # on disk
+    for label, cache in (("built", "0"), ("loaded", "1")):
+        os.environ["LTDMODEL_PROGRAM_CACHE"] = cache
+        outputs._PROGRAMS.clear()
+        sel = Selection(res.model, names)
+        fresh[label] = timed(sel.evaluate, res, workers=1)
+    os.environ.pop("LTDMODEL_PROGRAM_CACHE")
+    out["summary_built_s"], out["summary_loaded_s"] = (fresh[k][0] for k in ("built", "loaded"))
     fast = Selection(res.model, names)
-    out["summary_numpy_s"], Y = timed(fast.evaluate, res)
+    out["summary_numpy_s"], Y = timed(fast.evaluate, res, workers=1)
     slow = Selection(res.model, names, backend="VM")
-    out["summary_vm_s"], R = timed(slow.evaluate, res)
-    out["identical_values"] = bool(np.array_equal(Y, R, equal_nan=True))
+    out["summary_vm_s"], R = timed(slow.evaluate, res, workers=1)
+    out["identical_values"] = bool(np.array_equal(Y, R, equal_nan=True)
+                                   and np.array_equal(fresh["built"][1], Y, equal_nan=True)
+                                   and np.array_equal(fresh["loaded"][1], Y, equal_nan=True))
+    out["summary_2_s"], Y2 = timed(Selection(res.model, names).evaluate, res, workers=2)
+    out["identical_values"] &= bool(np.array_equal(Y2, Y, equal_nan=True))
     prog = program(res.model, fast.expressions)
     out.update({"backend": fast.backend, "chunk": fast.chunk, "chunks": fast.calls,
                 "instructions": res.model.selection_function(fast.expressions)
                 .n_instructions(), "instructions_merged": len(prog.steps)})
     say(f"(e) (a)'s post-processing lever by lever, in one process ({load()})")
-    say(f"  integration {res.wall_time:.2f} s; the summary's {len(names)} names: numpy "
-        f"{out['summary_numpy_s']:.2f} s ({fast.calls} chunks of {fast.chunk} times, "
-        f"{out['instructions_merged']:,} instructions of {out['instructions']:,} after "
-        f"merging repeats) against the VM {out['summary_vm_s']:.2f} s "
-        f"({out['summary_vm_s'] / out['summary_numpy_s']:.1f}x), identical: "
+    say(f"  integration {res.wall_time:.2f} s; the summary's {len(names)} names, in one "
+        f"process: its program built and evaluated {out['summary_built_s']:.2f} s, loaded "
+        f"from the disk cache and evaluated {out['summary_loaded_s']:.2f} s "
+        f"({out['summary_built_s'] / out['summary_loaded_s']:.2f}x); evaluated (the program "
+        f"at hand) by numpy {out['summary_numpy_s']:.2f} s ({fast.calls} chunks of "
+        f"{fast.chunk} times, {out['instructions_merged']:,} instructions of "
+        f"{out['instructions']:,} after merging repeats) against the VM "
+        f"{out['summary_vm_s']:.2f} s ({out['summary_vm_s'] / out['summary_numpy_s']:.1f}x), "
+        f"by numpy in two processes {out['summary_2_s']:.2f} s; identical: "
         f"{out['identical_values']}")
     summary = runner.summarise(train, res)
     lean = runner.lean_names(train)
     files = {}
-    for workers in (1, 2):
-        path = Path(tmp) / f"phase{workers}.csv"
-        out[f"csv_{workers}_s"], _ = timed(res.to_csv, path, lean, workers=workers)
-        files[workers] = path.read_bytes()
-    out["csv_identical"] = files[1] == files[2]
-    say(f"  CSV ({len(lean)} columns): one process {out['csv_1_s']:.2f} s, two "
-        f"{out['csv_2_s']:.2f} s ({out['csv_1_s'] / out['csv_2_s']:.2f}x), the same bytes: "
-        f"{out['csv_identical']}")
+    for label, writer, workers in (("python_1", "python", 1), ("arrow_1", "arrow", 1),
+                                   ("arrow_2", "arrow", 2)):
+        path = Path(tmp) / f"phase_{label}.csv"
+        out[f"csv_{label}_s"], _ = timed(res.to_csv, path, lean, workers=workers,
+                                         writer=writer)
+        files[label] = path.read_bytes()
+    out["csv_identical"] = files["arrow_1"] == files["arrow_2"]
+    out["csv_same_doubles"] = same_doubles(files["python_1"], files["arrow_1"])
+    say(f"  CSV ({len(lean)} columns): one process, Python's repr {out['csv_python_1_s']:.2f} "
+        f"s, pyarrow's writer {out['csv_arrow_1_s']:.2f} s "
+        f"({out['csv_python_1_s'] / out['csv_arrow_1_s']:.2f}x), the same doubles: "
+        f"{out['csv_same_doubles']}; pyarrow in two processes {out['csv_arrow_2_s']:.2f} s, "
+        f"the same bytes: {out['csv_identical']}")
     for workers in (1, 2):
         out[f"figures_{workers}_s"], _ = timed(runner.plots, train, res, dict(summary),
                                                Path(tmp) / f"figs{workers}", workers=workers)
@@ -291,6 +320,21 @@ def phases(tmp):
     return out
 
 
+def same_doubles(a, b):
+    """Whether the CSV texts ``a`` and ``b`` (bytes) have the same header and read back to
+    the same doubles, bit for bit (the zeros' signs, NaN for NaN)."""
+    import numpy as np
+
+    def doubles(text):
+        head, _, body = text.partition(b"\r\n")
+        values = np.array([float(v) for v in body.replace(b"\r\n", b",").split(b",")[:-1]])
+        return head, values
+
+    (ha, va), (hb, vb) = doubles(a), doubles(b)
+    return bool(ha == hb and va.shape == vb.shape and np.array_equal(va, vb, equal_nan=True)
+                and np.array_equal(np.signbit(va), np.signbit(vb)))
+
+
 DOC = ROOT / "docs" / "architecture.md"
 BEGIN_A, END_A = "<!-- bench_outputs_a:begin -->", "<!-- bench_outputs_a:end -->"
 RESULTS_A = ROOT / "benchmarks" / "results" / "bench_outputs_a.json"
@@ -304,10 +348,12 @@ def render_a(r):
     rows = []
     for label, x in (("`ltd simulate ... --csv`, figures", a), ("the same, `--no-plots`", b)):
         ok = x["postprocess_time_s"] <= x["integration_time_s"] + 1.0
+        margin = x["postprocess_time_s"] <= x["integration_time_s"] + MARGIN
         rows.append(f"| {label} | {x['integration_time_s']:.2f} | "
                     f"{x['postprocess_time_s']:.2f} | "
                     f"{x['postprocess_time_s'] / x['integration_time_s']:.1f} | "
-                    f"{'met' if ok else 'not met'} | {x['peak_memory_MB']:.0f} |")
+                    f"{'met' if ok else 'not met'} | {'met' if margin else 'not met'} | "
+                    f"{x['peak_memory_MB']:.0f} |")
     tight = sum(v["savefig_tight_s"] for v in e["figures"].values())
     once = sum(v["save_tight_s"] for v in e["figures"].values())
     return "\n".join([
@@ -319,19 +365,26 @@ def render_a(r):
         "each lever against its alternative in one process on (a)'s run:",
         "",
         "| run (a), 22,001 output times | integration (s) | post-processing (s) | ratio | "
-        "target (<= integration + 1 s) | peak memory (MB) |",
-        "|---|---|---|---|---|---|",
+        f"target (<= integration + 1 s) | margin (<= integration + {MARGIN:g} s) | "
+        "peak memory (MB) |",
+        "|---|---|---|---|---|---|---|",
         *rows,
         "",
         f"* **the summary's one pass** ({e['names']} names, {e['chunks']} chunks of "
         f"{e['chunk']:,} times, {e['instructions_merged']:,} instructions of "
-        f"{e['instructions']:,} after merging repeats): numpy {e['summary_numpy_s']:.2f} s "
-        f"against the VM's {e['summary_vm_s']:.2f} s "
-        f"({e['summary_vm_s'] / e['summary_numpy_s']:.1f}x), the same values: "
+        f"{e['instructions']:,} after merging repeats), in one process: its numpy program "
+        f"built and evaluated {e['summary_built_s']:.2f} s, loaded from the disk cache and "
+        f"evaluated {e['summary_loaded_s']:.2f} s; evaluated by numpy "
+        f"{e['summary_numpy_s']:.2f} s against the VM's {e['summary_vm_s']:.2f} s "
+        f"({e['summary_vm_s'] / e['summary_numpy_s']:.1f}x), by numpy in two processes "
+        f"{e['summary_2_s']:.2f} s; the same values: "
         f"{'yes' if e['identical_values'] else 'NO'}; the integration in that process "
         f"{e['integration_s']:.2f} s;",
-        f"* **the CSV**: one process {e['csv_1_s']:.2f} s, two {e['csv_2_s']:.2f} s, the same "
-        f"bytes: {'yes' if e['csv_identical'] else 'NO'};",
+        f"* **the CSV**: one process, Python's `repr` {e['csv_python_1_s']:.2f} s, pyarrow's "
+        f"writer {e['csv_arrow_1_s']:.2f} s "
+        f"({e['csv_python_1_s'] / e['csv_arrow_1_s']:.1f}x; the same doubles: "
+        f"{'yes' if e['csv_same_doubles'] else 'NO'}), pyarrow's in two processes "
+        f"{e['csv_arrow_2_s']:.2f} s (the same bytes: {'yes' if e['csv_identical'] else 'NO'});",
         f"* **the figures**: one process {e['figures_1_s']:.2f} s, two "
         f"{e['figures_2_s']:.2f} s; the five saved from one draw (`save_tight`) "
         f"{once:.2f} s against `savefig(bbox_inches=\"tight\")`'s {tight:.2f} s "
@@ -345,6 +398,10 @@ def write_docs(results):
     head, rest = text.split(BEGIN_A)
     _, tail = rest.split(END_A)
     DOC.write_text(head + BEGIN_A + "\n" + render_a(results) + "\n" + END_A + tail)
+
+
+#: s: the margin asked of (a) with figures on a quiet machine (issue 23: dependable)
+MARGIN = 0.6
 
 
 def target(label, ok, text):
@@ -395,6 +452,10 @@ def run_a(args, tmp):
     target("(a) time", r["postprocess_time_s"] <= r["integration_time_s"] + 1.0,
            f"postprocess {r['postprocess_time_s']:.2f} s <= integration "
            f"{r['integration_time_s']:.2f} s + 1 s")
+    target("(a) time with the margin",
+           r["postprocess_time_s"] <= r["integration_time_s"] + MARGIN,
+           f"postprocess {r['postprocess_time_s']:.2f} s <= integration "
+           f"{r['integration_time_s']:.2f} s + {MARGIN:g} s")
     target("(a) memory", r["peak_memory_MB"] <= 300.0,
            f"peak {r['peak_memory_MB']:.0f} MB <= 300 MB")
     r = RESULTS["a_no_plots"] = report("(a) the same, --no-plots",
