@@ -20,8 +20,9 @@
   selection by numpy (ltdmodel/solvers/vectorised.py) against the VM and in two processes
   against one (the same values, bit for bit), the CSV's numbers by pyarrow's writer
   against Python's ``repr`` (the same doubles read back) and in two processes against
-  one (the same bytes), the figures by two processes against one, and each figure's
-  drawing and savefig.
+  one (the same bytes), the figures by two processes against one, each figure's drawing
+  and savefig, and ltd simulate's overlap (the CSV here while a forked child draws the
+  figures) with the figures' child alone against with a child of its own.
 
 Each run is its own process (``python -m ltdmodel.cli simulate``), so its peak memory is
 its own (``os.wait4``'s ``ru_maxrss``) and the times are those of its JSON summary
@@ -38,6 +39,7 @@ each run; compare within one run.
 """
 
 import argparse
+import functools
 import json
 import os
 import subprocess
@@ -232,6 +234,7 @@ def phases(tmp):
     from ltdmodel.components.train.outputs import brake_timing_names
 
     from ltdmodel.solvers import outputs
+    from ltdmodel.solvers.forked import in_forks
     from ltdmodel.solvers.outputs import Selection, program
 
     train = runner.consist_train(A)
@@ -296,6 +299,17 @@ def phases(tmp):
     for workers in (1, 2):
         out[f"figures_{workers}_s"], _ = timed(runner.plots, train, res, dict(summary),
                                                Path(tmp) / f"figs{workers}", workers=workers)
+    # ltd simulate's overlap: the CSV here while a forked child draws the figures, alone
+    # or with a child of its own (the CSV takes this process a fraction of their time)
+    runner.figures_ready()
+    for workers in (1, 2):
+        out[f"overlap_{workers}_s"], _ = timed(in_forks, [
+            functools.partial(res.to_csv, Path(tmp) / "overlap.csv", lean, workers=1),
+            functools.partial(runner.plots, train, res, dict(summary),
+                              Path(tmp) / f"overlap{workers}", workers=workers)], 2)
+    say(f"  the CSV here while a child draws the figures: alone {out['overlap_1_s']:.2f} s, "
+        f"with a child of its own {out['overlap_2_s']:.2f} s "
+        f"({out['overlap_1_s'] / out['overlap_2_s']:.2f}x)")
     per = {}
     for name, draw in runner._figures(train, res, summary):
         t_draw, fig = timed(draw, plt)
@@ -388,7 +402,9 @@ def render_a(r):
         f"* **the figures**: one process {e['figures_1_s']:.2f} s, two "
         f"{e['figures_2_s']:.2f} s; the five saved from one draw (`save_tight`) "
         f"{once:.2f} s against `savefig(bbox_inches=\"tight\")`'s {tight:.2f} s "
-        f"({tight / once:.2f}x).",
+        f"({tight / once:.2f}x); the CSV here while a forked child draws the figures: "
+        f"alone {e['overlap_1_s']:.2f} s, with a child of its own {e['overlap_2_s']:.2f} s "
+        f"({e['overlap_1_s'] / e['overlap_2_s']:.2f}x).",
     ])
 
 

@@ -23,6 +23,7 @@ from ltdmodel.cli.sensitivity import (
 )
 from ltdmodel.cli.study import compare, number, output_grid_error
 from ltdmodel.cli.sweep import add_sweep_parser, check_sweep_arguments, run_sweep, split_argv
+from ltdmodel.config import OUTPUT_WORKERS
 from ltdmodel.errors import ModelError, SimulationError
 from ltdmodel.files import read_text
 from ltdmodel.solvers.forked import default_workers, in_forks
@@ -265,12 +266,14 @@ def _simulate(args):
     def figures():
         """The figures and their warnings (drawn on a copy of the summary)."""
         drawn = dict(summary, warnings=[])
-        paths = plots(train, res, drawn, folder, workers=1 if overlap else None)
+        paths = plots(train, res, drawn, folder,
+                      workers=OUTPUT_WORKERS if overlap else None)
         return paths, drawn["warnings"]
 
-    # with a core idle, a forked child draws the figures while this process writes the
-    # files: a figure that fails, even by killing its process, cannot lose them (without
-    # a fork, in_forks runs the two here, the files first)
+    # with a core idle, a forked child draws the figures (sharing them with a child of its
+    # own: the files take this process a fraction of the figures' time) while this process
+    # writes the files: a figure that fails, even by killing its process, cannot lose them
+    # (without a fork, in_forks runs the two here, the files first)
     overlap = bool(args.csv) and folder is not None and default_workers() > 1
     if overlap:
         figures_ready()  # the matplotlib import's thread ends before the fork

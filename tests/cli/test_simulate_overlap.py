@@ -1,7 +1,8 @@
 """ltd simulate's files and figures at once: with a core idle, a forked child draws the
-figures while the run's own process writes the CSV, summary.json and the report; the
-same bytes as one after the other, and a figure that fails is still a warning that loses
-nothing.  Each run is a process of its own (a fork needs the only Python thread)."""
+figures (with a child of its own) while the run's own process writes the CSV, summary.json
+and the report; the same bytes as one after the other, and a figure that fails is still a
+warning that loses nothing.  Each run is a process of its own (a fork needs the only
+Python thread)."""
 
 import json
 import os
@@ -55,10 +56,10 @@ def test_figures_drawn_beside_the_files_are_the_same_bytes(tmp_path):
         tmp_path / "two" / "run.csv").read_bytes()
     assert [Path(f).name for f in two["figures"]] == [Path(f).name for f in one["figures"]]
     assert len(one["figures"]) == 5
-    for run, forked in (("one", False), ("two", True)):
+    for run, forked in (("one", False), ("two", True)):  # two: a child and its child
         parent = (tmp_path / run / "parent.txt").read_text()
         pids = set((tmp_path / run / "pids.txt").read_text().split())
-        assert (parent not in pids) is forked and len(pids) == 1, (run, parent, pids)
+        assert (parent not in pids) is forked and len(pids) == 1 + forked, (run, parent, pids)
     for f in one["figures"]:
         name = Path(f).name
         assert (tmp_path / "one" / "out" / name).read_bytes() == (
