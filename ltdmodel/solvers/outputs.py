@@ -26,6 +26,7 @@ them so), and :meth:`Selection.evaluate` gathers them into one array of the name
 the times.
 """
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -96,10 +97,12 @@ def cached_program(f, folder=None):
     try:
         with np.load(path) as saved:
             prog = Program.from_code(saved)
-        os.utime(path)  # recently used: kept by the eviction
-        return prog
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
         pass  # none yet, or unreadable: built again below
+    else:
+        with contextlib.suppress(OSError):  # evicted meanwhile by another run
+            os.utime(path)  # recently used: kept by the eviction
+        return prog
     prog = Program(f)
     if prog.supported:
         try:

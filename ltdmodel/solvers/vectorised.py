@@ -220,9 +220,20 @@ class Program:
 
     @classmethod
     def from_code(cls, code):
-        """The Program of the arrays ``code`` (another Program's :attr:`code`)."""
+        """The Program of the arrays ``code`` (another Program's :attr:`code`); a
+        ValueError for arrays that cannot be one (work slots or rows out of range)."""
+        code = {k: np.asarray(code[k]) for k in CODE_KEYS}
+        sz_w, n_out = (int(v) for v in code["shape"])
+        op, i, o, rows = code["op"], code["i"], code["o"], code["rows"]
+        out, inp = op == ca.OP_OUTPUT, op == ca.OP_INPUT
+        reads = i[~(out | inp | (op == ca.OP_CONST))]  # an op's operands (-1: none)
+        slots = np.concatenate([o[~out, 0], i[out, 0], reads[reads >= 0]])
+        if (slots.size and (slots.min() < 0 or slots.max() >= sz_w)) or (
+                out.any() and (o[out, 1].min() < 0 or o[out, 1].max() >= rows.size)) or (
+                rows.size and (rows.min() < 0 or rows.max() >= n_out)):
+            raise ValueError("a program's code with work slots or rows out of range")
         prog = cls.__new__(cls)
-        prog._compile({k: np.asarray(code[k]) for k in CODE_KEYS})
+        prog._compile(code)
         return prog
 
     def _compile(self, code):

@@ -8,6 +8,7 @@ import json
 import math
 from decimal import Decimal
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -476,6 +477,14 @@ def test_an_unreadable_program_file_is_built_again(run, codegen_cache):
     path.write_bytes(b"not an npz")
     prog = outputs.cached_program(f)
     assert prog.supported and np.load(path)["op"].size == len(prog.steps)
+    code = dict(np.load(path))
+    code["o"] = code["o"].copy()
+    k = int(np.flatnonzero(code["op"] == ca.OP_ADD)[0])
+    code["o"][k, 0] = code["shape"][0]  # an addition's result past the work vector
+    np.savez(path, **code)
+    again = outputs.cached_program(f)
+    assert np.array_equal(again.code["o"], prog.code["o"])  # built again, saved again
+    assert np.array_equal(np.load(path)["o"], prog.code["o"])
 
 
 def test_the_program_cache_off_writes_nothing_and_keeps_the_newest(run, codegen_cache,
