@@ -37,7 +37,6 @@ from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - fo
 import ltdmodel as ltd
 from ltdmodel.errors import ModelError
 from ltdmodel.solvers.forked import default_workers, in_forks, mark_idle
-from ltdmodel.solvers.result import csv_rows
 from ltdmodel.solvers.timing import run_times
 
 
@@ -76,8 +75,7 @@ T_END = 100.0
 
 
 def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=None,
-                progress=None, brake=None, replay=None, figures=False, csv=False,
-                **options):
+                progress=None, brake=None, replay=None, figures=False, **options):
     """Simulate the consist file ``path`` for ``t_end`` s (output every ``dt`` s).
 
     route: a route file overriding the consist's; catalogue: a catalogue folder overlaid
@@ -90,8 +88,6 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
     None) or ``t_end`` within it; t_end: default T_END without a replay;
     figures: the caller will draw the figures (:func:`plots`): matplotlib is imported
     while the train integrates (:func:`preload_figures`);
-    csv: the caller will write a CSV (``Result.to_csv``): its writer's module (pyarrow) is
-    imported while the train integrates (:func:`preload_csv`);
     options: IDAS options over the train tolerances.  Returns (train, result, summary);
     the summary's run times (ltdmodel.solvers.timing) count the summary as post-processing,
     and a caller that writes files or figures adds its own (``ltd simulate`` does)."""
@@ -103,8 +99,6 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
     build = _time.perf_counter() - tb
     if figures:
         preload_figures()
-    if csv:
-        preload_csv()
     mark_idle()  # how idle the machine is while this integrates: forked.default_workers
     res = train.simulate(t_end, dt=dt, progress=progress, **options)
     tp = _time.perf_counter()
@@ -194,43 +188,24 @@ FIGURES = {"force_envelope.png": "force envelope along the train",
            "energy.png": "energy balance"}
 
 
-#: the threads importing matplotlib (preload_figures) and the CSV writer (preload_csv)
-#: during a run, each once per process
+#: the thread importing matplotlib during a run (preload_figures), once per process
 _PRELOAD = []
-
-
-def _preload(name, target):
-    """Run ``target`` in a background thread called ``name``, once per process."""
-    if not any(thread.name == name for thread in _PRELOAD):
-        thread = threading.Thread(target=target, name=name, daemon=True)
-        _PRELOAD.append(thread)
-        thread.start()
 
 
 def preload_figures():
     """Import matplotlib and pyplot (Agg) in a background thread: the import (~0.9 s, most
     of a small run's figures) then overlaps the integration, which runs in CasADi with the
     GIL released; :func:`plots` waits for it.  Once per process."""
-    _preload("ltd-import-matplotlib", _import_pyplot)
-
-
-def preload_csv():
-    """Import the CSV writer's module (pyarrow's, ``ltdmodel.solvers.result.csv_rows``) in
-    a background thread, as :func:`preload_figures` (0.07-0.11 s of the CSV's time
-    otherwise, measured at a load of 3).  Once per process."""
-    _preload("ltd-import-csv-writer", _import_csv_writer)
-
-
-def _import_csv_writer():
-    try:
-        csv_rows()
-    except Exception:  # noqa: BLE001, S110 - to_csv asks again and reports the error
-        pass
+    if not _PRELOAD:
+        thread = threading.Thread(target=_import_pyplot, name="ltd-import-matplotlib",
+                                  daemon=True)
+        _PRELOAD.append(thread)
+        thread.start()
 
 
 def figures_ready():
-    """Wait for the imports of :func:`preload_figures` and :func:`preload_csv` (before
-    forking: a child must not inherit a thread holding the import lock)."""
+    """Wait for :func:`preload_figures`'s import (before forking: a child must not inherit
+    a thread holding the import lock)."""
     for thread in _PRELOAD:
         thread.join()
 

@@ -240,8 +240,7 @@ def _simulate(args):
         train, res, summary = run_consist(args.consist, t_end=args.t_end, dt=args.dt,
                                           route=args.route, catalogue=args.catalogue,
                                           start=args.start, brake=args.brake,
-                                          replay=args.replay, figures=not args.no_plots,
-                                          csv=bool(args.csv))
+                                          replay=args.replay, figures=not args.no_plots)
     except (ModelError, SimulationError, ValueError) as err:
         print(f"ltd simulate: error: {err}", file=sys.stderr)
         return 2

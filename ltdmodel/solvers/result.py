@@ -215,7 +215,7 @@ def csv_rows(writer=None):
     if asked == "python":
         return _python_rows
     try:
-        import pyarrow.csv  # noqa: F401 - the arrow writer's module
+        import pyarrow  # noqa: F401 - the arrow writer's dependency
     except ImportError as err:
         if asked == "auto":
             return _python_rows

@@ -462,19 +462,6 @@ def test_matplotlib_is_imported_during_the_run_and_plots_waits_for_it(braked, tm
     assert {f.rsplit("/", 1)[-1] for f in figs} == FIGURES
 
 
-def test_the_csv_writer_is_imported_during_the_run(braked):
-    """run_consist(csv=True) imports the CSV writer's module (pyarrow's) in a thread while
-    the train integrates; figures_ready() waits for it too."""
-    import sys
-
-    pytest.importorskip("pyarrow")
-    run_mod._PRELOAD.clear()
-    run_mod.run_consist(braked, t_end=2.0, csv=True)
-    assert [t.name for t in run_mod._PRELOAD] == ["ltd-import-csv-writer"]
-    run_mod.figures_ready()
-    assert not run_mod._PRELOAD[0].is_alive() and "pyarrow.csv" in sys.modules
-
-
 def test_a_figure_saved_from_one_draw_is_the_tight_one_within_a_few_pixels(tmp_path):
     """save_tight crops one draw on an enlarged canvas to the drawing plus FIGURE_PAD:
     the size of savefig(bbox_inches="tight")'s image within 3 pixels, the same drawing; a
