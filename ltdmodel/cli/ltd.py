@@ -27,6 +27,7 @@ from ltdmodel.config import OUTPUT_WORKERS
 from ltdmodel.errors import ModelError, SimulationError
 from ltdmodel.files import read_text
 from ltdmodel.solvers.forked import default_workers, in_forks
+from ltdmodel.solvers.result import check_csv_writer
 from ltdmodel.solvers.timing import run_times
 
 
@@ -237,6 +238,8 @@ def _simulate(args):
         for n in ("lean_names", "plots", "run_consist", "figures_ready"))
 
     try:
+        if args.csv:
+            check_csv_writer()  # before the run: LTDMODEL_CSV_WRITER is read at the CSV
         train, res, summary = run_consist(args.consist, t_end=args.t_end, dt=args.dt,
                                           route=args.route, catalogue=args.catalogue,
                                           start=args.start, brake=args.brake,

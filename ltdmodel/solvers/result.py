@@ -2,6 +2,7 @@
 
 import csv
 import functools
+import importlib.util
 import io
 import os
 import shutil
@@ -203,24 +204,36 @@ class Result:
                 f"{self.stats.get('nsteps', '?')} steps, {self.wall_time:.3f} s wall)")
 
 
-def csv_rows(writer=None):
-    """The function ``rows(out, t, Y)`` of the CSV writer ``writer`` (see
-    :meth:`Result.to_csv`; None: ``ltdmodel.config.csv_writer()``), which writes the rows
-    (a time of ``t``, then its column of ``Y``) into the binary file ``out``; a ModelError
-    for a writer that is not one, or "arrow" without pyarrow."""
+def check_csv_writer(writer=None):
+    """The name of the CSV writer ``writer`` (None: ``ltdmodel.config.csv_writer()``),
+    checked without importing it (``ltd simulate --csv`` checks it before the run): a
+    ModelError for a name that is not one of CSV_WRITERS, or "arrow" without pyarrow."""
     asked = csv_writer() if writer is None else writer
     if asked not in CSV_WRITERS:
         raise ModelError(f"to_csv: CSV writer {asked!r} is not one of "
                          f"{', '.join(CSV_WRITERS)} (writer= or LTDMODEL_CSV_WRITER)")
+    if asked == "arrow" and importlib.util.find_spec("pyarrow") is None:
+        raise ModelError(_NO_PYARROW)
+    return asked
+
+
+_NO_PYARROW = ("to_csv: the CSV writer 'arrow' needs pyarrow: pip install pyarrow (or the "
+               "tables extra), or writer 'python'")
+
+
+def csv_rows(writer=None):
+    """The function ``rows(out, t, Y)`` of the CSV writer ``writer`` (see
+    :meth:`Result.to_csv` and :func:`check_csv_writer`), which writes the rows (a time of
+    ``t``, then its column of ``Y``) into the binary file ``out``."""
+    asked = check_csv_writer(writer)
     if asked == "python":
         return _python_rows
     try:
-        import pyarrow  # noqa: F401 - the arrow writer's dependency
+        import pyarrow.csv  # noqa: F401 - the arrow writer's module
     except ImportError as err:
         if asked == "auto":
             return _python_rows
-        raise ModelError("to_csv: the CSV writer 'arrow' needs pyarrow: pip install "
-                         "pyarrow (or the tables extra), or writer 'python'") from err
+        raise ModelError(_NO_PYARROW) from err
     return _arrow_rows
 
 

@@ -184,3 +184,14 @@ def test_replay_runs_the_record_and_reports_the_servo(small, capsys):
     assert r["final_speed_kmh"] == pytest.approx(20.0, abs=0.01)
     assert r["initial_speed_kmh"] == pytest.approx(30.0, abs=1e-9)
     assert r["replay_max_force_kN"] > 0 and r["replay_max_error_m"] < 1e-3
+
+
+def test_a_csv_writer_that_is_not_one_is_an_error_before_the_run(small, capsys,
+                                                                monkeypatch):
+    monkeypatch.setenv("LTDMODEL_CSV_WRITER", "fast")
+    assert main(["simulate", str(small / "small.toml"), "--t-end", "1", "--no-plots",
+                 "--csv", str(small / "run.csv")]) == 2
+    assert capsys.readouterr().err == (
+        "ltd simulate: error: to_csv: CSV writer 'fast' is not one of auto, arrow, python "
+        "(writer= or LTDMODEL_CSV_WRITER)\n")
+    assert not (small / "run.csv").exists()
