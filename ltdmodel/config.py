@@ -12,7 +12,11 @@ Environment variables:
 * ``LTDMODEL_CACHE``: the folder of compiled libraries (:func:`cache_dir`; default
   ``~/.cache/ltdmodel``);
 * ``LTDMODEL_MODEL_CACHE``: "0" turns the whole-model cache of the run path off
-  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`).
+  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`);
+* ``LTDMODEL_PROGRAM_CACHE``: "0" turns the disk cache of the outputs' numpy programs off
+  (:func:`program_cache_enabled`; default :data:`OUTPUT_PROGRAM_CACHE`);
+* ``LTDMODEL_CSV_WRITER``: "arrow", "python" or "auto", how ``Result.to_csv`` writes its
+  numbers (:func:`csv_writer`; default :data:`CSV_WRITER`).
 """
 
 import os
@@ -143,6 +147,12 @@ OUTPUT_THREADS = 2
 #: rows of a CSV made into text at once (``Result.to_csv``): as Python floats and strings a
 #: value takes ~100 bytes, so 1,024 rows of 88 columns ~9 MB
 CSV_ROWS = 1024
+#: how ``Result.to_csv`` makes its numbers' text: "arrow" (pyarrow's CSV writer, in C: the
+#: shortest text that reads back to the same double, ~3x faster than "python" on a run's
+#: two million numbers), "python" (Python's ``repr`` of each number, the text of the csv
+#: module), "auto": "arrow" where pyarrow is installed (the ``tables`` extra), else "python"
+CSV_WRITER = "auto"
+CSV_WRITERS = ("auto", "arrow", "python")
 #: processes that make a run's CSV text and its figures at once (this one and forked
 #: children, ltdmodel.solvers.forked; 1: all here), while a core is idle
 #: (``forked.default_workers``)
@@ -154,6 +164,16 @@ OUTPUT_WORKERS = 2
 IDLE_CORE = 0.3
 #: selection functions (the expressions of a list of names) kept per model, most recent
 OUTPUT_FUNCTIONS = 32
+#: the numpy programs of selections kept on disk, by a hash of the selection's Function
+#: (its instructions after merging repeats, an .npz of ~0.4 MB for a 30-vehicle summary):
+#: merging the repeats and reading the instructions took ~0.16 s of that summary's
+#: post-processing in every run, loading the file ~0.03 s; ``LTDMODEL_PROGRAM_CACHE=0`` (or
+#: False here) always builds
+OUTPUT_PROGRAM_CACHE = True
+#: the folder of those files, inside :func:`cache_dir`, and the files kept (most recently
+#: used)
+OUTPUT_PROGRAM_FOLDER = "programs"
+OUTPUT_PROGRAM_ENTRIES = 32
 #: names written together when ``Result.to_npz`` streams its arrays into the file
 NPZ_NAMES_PER_PASS = 64
 
@@ -167,6 +187,12 @@ def codegen_enabled():
     return os.environ.get("LTDMODEL_CODEGEN", "") != "0"
 
 
+def csv_writer():
+    """``LTDMODEL_CSV_WRITER`` if set, else :data:`CSV_WRITER` (one of CSV_WRITERS; the
+    reader, ``Result.to_csv``, checks it)."""
+    return os.environ.get("LTDMODEL_CSV_WRITER", "") or CSV_WRITER
+
+
 def cache_dir():
     """Directory of the compiled libraries (``$LTDMODEL_CACHE`` or ``~/.cache/ltdmodel``)."""
     return Path(os.environ.get("LTDMODEL_CACHE") or Path.home() / ".cache" / "ltdmodel")
@@ -176,6 +202,18 @@ def model_cache_enabled():
     """:data:`MODEL_CACHE`, unless ``LTDMODEL_MODEL_CACHE`` is "0" (off) or "1" (on)."""
     value = os.environ.get("LTDMODEL_MODEL_CACHE", "")
     return {"0": False, "1": True}.get(value, MODEL_CACHE)
+
+
+def program_cache_enabled():
+    """:data:`OUTPUT_PROGRAM_CACHE`, unless ``LTDMODEL_PROGRAM_CACHE`` is "0" (off) or "1"
+    (on)."""
+    value = os.environ.get("LTDMODEL_PROGRAM_CACHE", "")
+    return {"0": False, "1": True}.get(value, OUTPUT_PROGRAM_CACHE)
+
+
+def program_cache_dir():
+    """Directory of the outputs' numpy programs: OUTPUT_PROGRAM_FOLDER in :func:`cache_dir`."""
+    return cache_dir() / OUTPUT_PROGRAM_FOLDER
 
 
 def model_cache_dir():

@@ -6,7 +6,9 @@ import csv
 import io
 import json
 import math
+from decimal import Decimal
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -123,16 +125,104 @@ def old_csv(res, names):
     return fh.getvalue()
 
 
-def test_csv_is_the_old_text_and_reads_back_to_the_same_doubles(run, tmp_path):
+def test_the_python_csv_is_the_old_text_and_reads_back_to_the_same_doubles(run, tmp_path,
+                                                                          monkeypatch):
+    from ltdmodel.solvers import result as result_mod
+
+    monkeypatch.setattr(result_mod, "CSV_ROWS", 5)  # blocks of rows within the chunks
     train, res = run
     names = ["veh1.v", "veh2.v"] + train.coupling_force_names() + ["brk2.p", "power_traction"]
     path = tmp_path / "run.csv"
-    res.to_csv(path, names, chunk=13)
+    res.to_csv(path, names, chunk=13, writer="python")
     text = path.read_bytes().decode()
     assert text == old_csv(res, names)
     data = np.loadtxt(path, delimiter=",", skiprows=1)
     np.testing.assert_array_equal(data[:, 0], res.t)
     np.testing.assert_array_equal(data[:, 1:].T, res.evaluate(names))
+
+
+def shortest_digits(text):
+    """The sign, digits and exponent of a number's text, trailing zeros dropped: the
+    same for "1e-05" and "0.00001", for "5.0" and "5"."""
+    return Decimal(text).normalize().as_tuple()
+
+
+def test_the_arrow_csv_has_the_old_header_rows_and_shortest_digits(run, tmp_path,
+                                                                   monkeypatch):
+    """pyarrow's writer: the same header and rows as the old text, each number with the
+    same shortest digits as Python's repr (its notation may differ: "5", "1e-7")."""
+    from ltdmodel.solvers import result as result_mod
+
+    pytest.importorskip("pyarrow")
+    monkeypatch.setattr(result_mod, "CSV_ROWS", 5)  # blocks of rows within the chunks
+    train, res = run
+    names = ["veh1.v", "veh2.v"] + train.coupling_force_names() + ["brk2.p", "power_traction"]
+    res.to_csv(tmp_path / "run.csv", names, chunk=13, writer="arrow")
+    new = (tmp_path / "run.csv").read_bytes().decode().split("\r\n")
+    old = old_csv(res, names).split("\r\n")
+    assert new[0] == old[0] and len(new) == len(old) == res.t.size + 2 and new[-1] == ""
+    for a, b in zip(new[1:-1], old[1:-1]):
+        assert [shortest_digits(x) for x in a.split(",")] == [
+            shortest_digits(x) for x in b.split(",")]
+    assert any(a != b for a, b in zip(new, old))  # "0" where repr wrote "0.0", at least
+    data = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(data[:, 0], res.t)
+    np.testing.assert_array_equal(data[:, 1:].T, res.evaluate(names))
+
+
+SPECIAL = [0.0, -0.0, 5.0, 0.1, 1e-5, 1e-7, 1e16, 1.2345678901234568e+17, 1e22, -2.5e-300,
+           5e-324, 1.7976931348623157e308, np.pi, np.nextafter(1.0, 2.0), np.nan, np.inf,
+           -np.inf]
+
+
+@pytest.mark.parametrize("writer", ["python", "arrow"])
+def test_every_double_reads_back_bit_for_bit(run, tmp_path, writer):
+    """Zeros' signs, subnormals, the extremes, NaN and infinities: float(text) is the
+    value (the states of a Result made of them, written by each writer)."""
+    if writer == "arrow":
+        pytest.importorskip("pyarrow")
+    from ltdmodel.solvers.result import Result
+
+    _, res = run
+    n = len(SPECIAL)
+    X = np.zeros((res.model.nx, n))
+    X[0] = SPECIAL
+    X[1] = SPECIAL[::-1]
+    special = Result(res.model, np.arange(n) * 0.1, X, np.zeros((res.model.nz, n)), res.p,
+                     stats={}, wall_time=0.0, build_time=0.0, options={})
+    names = res.model.state_names[:2]
+    special.to_csv(tmp_path / "s.csv", names, writer=writer)
+    rows = (tmp_path / "s.csv").read_text().splitlines()[1:]
+    got = np.array([[float(x) for x in r.split(",")] for r in rows]).T
+    for written, value in zip(got, [special.t, X[0], X[1]]):
+        assert np.array_equal(written, value, equal_nan=True)
+        assert np.array_equal(np.signbit(written), np.signbit(value))
+
+
+def test_the_csv_writer_auto_is_arrow_with_pyarrow_else_python(run, tmp_path, monkeypatch):
+    import sys
+
+    from ltdmodel.solvers.result import csv_rows
+
+    pytest.importorskip("pyarrow")
+    train, res = run
+    names = ["veh1.v"] + train.coupling_force_names()
+    assert csv_rows("auto").__name__ == "_arrow_rows"
+    monkeypatch.setenv("LTDMODEL_CSV_WRITER", "python")
+    assert csv_rows().__name__ == "_python_rows"
+    monkeypatch.delenv("LTDMODEL_CSV_WRITER")
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # as if not installed
+    res.to_csv(tmp_path / "auto.csv", names)
+    assert (tmp_path / "auto.csv").read_bytes().decode() == old_csv(res, names)
+    with pytest.raises(ltd.ModelError) as err:
+        res.to_csv(tmp_path / "arrow.csv", names, writer="arrow")
+    assert str(err.value) == ("to_csv: the CSV writer 'arrow' needs pyarrow: pip install "
+                              "pyarrow (or the tables extra), or writer 'python'")
+    monkeypatch.setenv("LTDMODEL_CSV_WRITER", "fast")
+    with pytest.raises(ltd.ModelError) as err:
+        res.to_csv(tmp_path / "bad.csv", names)
+    assert str(err.value) == ("to_csv: CSV writer 'fast' is not one of auto, arrow, python "
+                              "(writer= or LTDMODEL_CSV_WRITER)")
 
 
 def test_npz_and_dataframe_hold_the_same_values(run, tmp_path):
@@ -351,3 +441,65 @@ def test_an_evaluation_split_over_two_processes_gives_the_same_values(run, monke
     monkeypatch.setattr(outputs_mod, "in_forks", child_fails)
     again = Selection(res.model, names, chunk=16, backend=backend).evaluate(res, workers=2)
     assert np.array_equal(one, again, equal_nan=True)
+
+
+# ---- the numpy programs kept on disk (outputs.cached_program) ---------------------------
+
+
+def test_a_program_saved_by_one_run_is_loaded_by_the_next_with_the_same_values(
+        run, codegen_cache, monkeypatch):
+    from ltdmodel.solvers import outputs
+    from ltdmodel.solvers.vectorised import CODE_KEYS, Program
+
+    train, res = run
+    names = ["s_head", "veh1.v"] + train.coupling_force_names() + ["power_draft_gears"]
+    reference = Selection(res.model, names, backend="VM").evaluate(res)
+    f = res.model.selection_function(Selection(res.model, names).expressions)
+    built = outputs.cached_program(f)  # nothing on disk yet: built, then saved
+    path = outputs.program_path(f)
+    assert path.parent == codegen_cache / "programs" and path.exists()
+    monkeypatch.setattr(Program, "__init__", lambda self, f, cse=True: pytest.fail("built"))
+    loaded = outputs.cached_program(f)
+    assert all(np.array_equal(loaded.code[k], built.code[k]) for k in CODE_KEYS)
+    assert [s[2:] for s in loaded.steps] == [s[2:] for s in built.steps]  # the same slots
+    monkeypatch.setattr(outputs, "_PROGRAMS", outputs.OrderedDict())  # a fresh process
+    sel = Selection(res.model, names, backend="numpy")
+    assert np.array_equal(sel.evaluate(res), reference) and sel.backend == "numpy"
+
+
+def test_an_unreadable_program_file_is_built_again(run, codegen_cache):
+    from ltdmodel.solvers import outputs
+
+    train, res = run
+    f = res.model.selection_function(train.coupling_force_names())
+    path = outputs.program_path(f)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"not an npz")
+    prog = outputs.cached_program(f)
+    assert prog.supported and np.load(path)["op"].size == len(prog.steps)
+    code = dict(np.load(path))
+    code["o"] = code["o"].copy()
+    k = int(np.flatnonzero(code["op"] == ca.OP_ADD)[0])
+    code["o"][k, 0] = code["shape"][0]  # an addition's result past the work vector
+    np.savez(path, **code)
+    again = outputs.cached_program(f)
+    assert np.array_equal(again.code["o"], prog.code["o"])  # built again, saved again
+    assert np.array_equal(np.load(path)["o"], prog.code["o"])
+
+
+def test_the_program_cache_off_writes_nothing_and_keeps_the_newest(run, codegen_cache,
+                                                                 monkeypatch):
+    from ltdmodel.solvers import outputs
+
+    train, res = run
+    monkeypatch.setattr(outputs, "_PROGRAMS", outputs.OrderedDict())
+    monkeypatch.setenv("LTDMODEL_PROGRAM_CACHE", "0")
+    Selection(res.model, ["cpl1.f"], backend="numpy").evaluate(res)
+    assert not (codegen_cache / "programs").exists()
+    monkeypatch.setattr(outputs, "OUTPUT_PROGRAM_ENTRIES", 2)
+    paths = []
+    for name in train.coupling_force_names():  # one program each, the oldest evicted
+        f = res.model.selection_function([name])
+        outputs.cached_program(f)
+        paths.append(outputs.program_path(f))
+    assert sorted((codegen_cache / "programs").iterdir()) == sorted(paths[-2:])
