@@ -12,7 +12,12 @@ Environment variables:
 * ``LTDMODEL_CACHE``: the folder of compiled libraries (:func:`cache_dir`; default
   ``~/.cache/ltdmodel``);
 * ``LTDMODEL_MODEL_CACHE``: "0" turns the whole-model cache of the run path off
-  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`).
+  (:func:`model_cache_enabled`; default :data:`MODEL_CACHE`);
+* ``LTDMODEL_THREADS``: the threads of a compiled residual and Jacobian call (the fused
+  program of ``ltdmodel.codegen.fused``: the calling thread and at most one worker;
+  :func:`threads`; default 2 if the process may run on two or more CPUs, else 1).  A
+  run-time setting, not part of a library or its key; sweep workers run with 1 (two
+  workers already fill two cores), sensitivity libraries have no fused program.
 """
 
 import os
@@ -104,6 +109,10 @@ KERNEL_FLAGS = ("-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
                 "-fopenmp-simd")
 #: default largest number of SX instructions per generated C function
 CHUNK = 20_000
+#: microseconds a thread of the fused program spins waiting for the other (a barrier, the
+#: worker for its next call) before it blocks: IDAS's work between two residual calls (the
+#: linear solves) is a few tens of microseconds at 212 vehicles
+THREAD_SPIN_US = 50
 
 # ---- the whole-model cache (ltdmodel.codegen.model_cache) ---------------------------------
 #: ``ltd run`` of the simulated studies (and ``ltd simulate``) load a build they made before
@@ -165,6 +174,24 @@ MAX_OUTPUT_TIMES = 10**7
 def codegen_enabled():
     """False when ``LTDMODEL_CODEGEN`` is "0" (the virtual machine forced), else True."""
     return os.environ.get("LTDMODEL_CODEGEN", "") != "0"
+
+
+def threads():
+    """The threads of a fused residual or Jacobian call: ``LTDMODEL_THREADS`` (a whole
+    number >= 1; more than 2 runs 2), else 2 if this process may run on two or more CPUs,
+    else 1."""
+    value = os.environ.get("LTDMODEL_THREADS", "").strip()
+    if value:
+        if not value.isdigit() or int(value) < 1:
+            from ltdmodel.errors import ModelError
+
+            raise ModelError(f"LTDMODEL_THREADS must be a whole number >= 1, got {value!r}")
+        return int(value)
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    return 2 if cpus >= 2 else 1
 
 
 def cache_dir():

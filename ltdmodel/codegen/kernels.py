@@ -79,7 +79,7 @@ VECTOR_MATHS = ("exp", "log", "log1p", "expm1", "pow", "sin", "cos", "tan", "tan
                 "atan2", "erf", "hypot")
 
 
-def _const(v):
+def c_const(v):
     if math.isnan(v):
         return "NAN"
     if math.isinf(v):
@@ -113,7 +113,7 @@ def body(f, n, x="x", y="y", uniform=()):
         elif op == ca.OP_OUTPUT:
             lines.append(f"{y}[{o[1] * n} + c] = w{i[0]};")
         elif op == ca.OP_CONST:
-            lines.append(f"w{o[0]} = {_const(f.instruction_constant(k))};")
+            lines.append(f"w{o[0]} = {c_const(f.instruction_constant(k))};")
         elif op in _UNARY:
             lines.append(f"w{o[0]} = " + _UNARY[op].format(a=f"w{i[0]}") + ";")
         elif op in _BINARY:
@@ -376,7 +376,7 @@ def describe(compiler="gcc"):
     return "vectorised kernels (" + ", ".join(parts) + ")"
 
 
-def _array(ctype, name, values, fmt=str):
+def c_array(ctype, name, values, fmt=str):
     values = list(values) or [0]
     return f"static const {ctype} {name}[{len(values)}] = {{" + ",".join(
         map(fmt, values)) + "};\n"
@@ -389,15 +389,15 @@ def chain_source(program, name):
     four blocks ode/x, alg/x, ode/z, alg/z with the program's sparsity)."""
     n0, nbuf, nval = program.start.size, program.n_buffer, max(program.n_values, 1)
     out = [f"\n/* {name}: Jacobian by the chain rule over the levels */\n",
-           _array("casadi_real", f"{name}_start", program.start, _const),
-           _array("int", f"{name}_ptr", program.ptr),
-           _array("int", f"{name}_ia", program.ia),
-           _array("int", f"{name}_ib", program.ib),
+           c_array("casadi_real", f"{name}_start", program.start, c_const),
+           c_array("int", f"{name}_ptr", program.ptr),
+           c_array("int", f"{name}_ia", program.ia),
+           c_array("int", f"{name}_ib", program.ib),
            f"static const casadi_int {name}_s_in[3] = {{{nval}, 1, 1}};\n"]
     for k in range(4):
-        out.append(_array("casadi_int", f"{name}_s{k}", program.sparsity[k].compress()))
-        out.append(_array("int", f"{name}_take{k}", program.take[k]))
-        out.append(_array("casadi_real", f"{name}_scale{k}", program.scale[k], _const))
+        out.append(c_array("casadi_int", f"{name}_s{k}", program.sparsity[k].compress()))
+        out.append(c_array("int", f"{name}_take{k}", program.take[k]))
+        out.append(c_array("casadi_real", f"{name}_scale{k}", program.scale[k], c_const))
     n_t = program.ptr.size - 1
     copies = "".join(
         f"  if (res[{k}]) for (i = 0; i < {program.take[k].size}; ++i) "

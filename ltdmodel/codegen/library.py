@@ -50,10 +50,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ltdmodel import config
 from ltdmodel.config import CHUNK, FLAGS, GROUPED_FLAGS, SENSITIVITY_FLAGS, cache_dir
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 12
+LAYOUT = 13
 #: version of the sensitivity libraries' layout, part of their cache key
 SENSITIVITY_LAYOUT = 8
 
@@ -260,16 +261,26 @@ def _grouped_functions(model, kernel=None, chain=None):
     return dae, daeF, jacF
 
 
-def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None):
+def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=False):
     """The grouped functions with every template it can write evaluated by a vectorised
     kernel (:mod:`ltdmodel.codegen.kernels`), the kernels compiled into an object file of
     ``tmp``: returns (Functions, [object file], link libraries).  ``derivatives``: "fwd1"
     or "adj1", the residual's kernels also with that directional derivative (for
-    sensitivities, :func:`ltdmodel.codegen.kernels.derivative_kernels`)."""
+    sensitivities, :func:`ltdmodel.codegen.kernels.derivative_kernels`).  ``fused``: daeF
+    and jacF as thin wrappers of the fused program (:mod:`ltdmodel.codegen.fused`) when
+    every template has a kernel."""
     from ltdmodel.codegen import kernels
 
     vec_flags, libs = kernels.vector_flags(compiler)
     program = _program(model)
+    if fused and not derivatives:
+        from ltdmodel.codegen import fused as fusedmod
+
+        try:
+            return _fused_functions(model, key, compiler, (*flags, *vec_flags), libs, tmp,
+                                    fusedmod.program(model, program, f"ltd{key}"))
+        except fusedmod.NotFused:
+            pass  # a template without a kernel: the MX graph of the kernels below
     # what the kernels evaluate: every template in daeF; in jacF the templates with a
     # derivative as outputs and Jacobian values together (GroupedDAE.expressions)
     found = {}  # (group name, kind) -> (f, lanes, C name, uniform inputs)
@@ -308,6 +319,37 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None):
     return fs, [str(obj)], libs
 
 
+def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
+    """dae, daeF and jacF calling the fused program ``fp`` (a
+    :class:`ltdmodel.codegen.fused.Program`), its C files compiled in parallel into
+    objects of ``tmp``: returns (Functions, objects, link libraries)."""
+    sources = []
+    for fname, text in fp.files.items():
+        path = Path(tmp) / fname
+        path.write_text(text)
+        sources.append(str(path))
+    libs = (*libs, "-lpthread", "-ldl")
+    tk = time.perf_counter()
+    objects = _compile_parallel(compiler, flags, sources)
+    so = Path(tmp) / "fused.so"
+    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise CompileFailed(_failure(compiler, proc))
+    stats["kernel_compile_time"] += time.perf_counter() - tk
+    res, jac = ca.external(fp.residual, str(so)), ca.external(fp.jacobian, str(so))
+    t, x, z, p, u = (ca.MX.sym(n, s) for n, s in
+                     zip(_IN, (1, model.nx, model.nz, model.np, 0)))
+    daeF = ca.Function("daeF", [t, x, z, p, u], res(t, x, z, p), _IN, ["ode", "alg"])
+    jacF = ca.Function("jacF", [t, x, z, p, u], jac(t, x, z, p), _IN,
+                       [s.replace(":", "_") for s in _JAC])
+    o = [ca.MX.sym(n, daeF.sparsity_in(k)) for k, n in enumerate(_IN)]
+    ode, alg = daeF(*o)
+    dae = ca.Function("dae", o, [ode, alg, ca.MX(0, 1), ca.MX(0, 1)], ca.dyn_in(),
+                      ca.dyn_out())
+    return (dae, daeF, jacF), objects, list(libs)
+
+
 def _program(model):
     """The Jacobian program of the scaled grouped DAE (ode rows divided by the states'
     nominal values, as :meth:`Model.dae`)."""
@@ -316,21 +358,26 @@ def _program(model):
 
 
 def grouped_dae_function(model, *, compiler="gcc", flags=GROUPED_FLAGS, directory=None,
-                         kernels=True):
+                         kernels=True, fused=True):
     """The compiled grouped DAE of ``model`` for ``casadi.integrator``, cached on disk
     (:func:`grouped_key`).  ``kernels``: evaluate the templates with the vectorised loops
-    of :mod:`ltdmodel.codegen.kernels` (False: CasADi's ``map``).  Returns (Function or None,
-    reason)."""
+    of :mod:`ltdmodel.codegen.kernels` (False: CasADi's ``map``); ``fused``: daeF and
+    jacF as the fused program of :mod:`ltdmodel.codegen.fused` (False: the MX graph of
+    the kernels).  Returns (Function or None, reason)."""
     if not compiler_available(compiler):
         stats["failures"] += 1
         return None, f"no C compiler '{compiler}' found"
-    key = grouped_key(model, compiler, flags, kernels)
+    key = grouped_key(model, compiler, flags, kernels, fused)
     if kernels:
         from ltdmodel.codegen.kernels import describe
 
-        f, why = _build(key, lambda tmp: _kernel_functions(model, key, compiler, flags, tmp),
+        f, why = _build(key, lambda tmp: _kernel_functions(model, key, compiler, flags, tmp,
+                                                           fused=fused),
                         compiler, flags, directory)
-        return f, (why + "; " + describe(compiler) if f is not None else why)
+        if f is None:
+            return f, why
+        fused = configure_threads(library_path(key, directory), key)
+        return f, why + "; " + describe(compiler) + ("; fused program" if fused else "")
     return _build(key, lambda tmp: (_grouped_functions(model), [], ["-lm"]), compiler, flags,
                   directory)
 
@@ -397,12 +444,13 @@ def sensitivity_dae_function(model, quad, pnom, n_extra, method, *, compiler="gc
     return f, (why + "; " + describe(compiler) if f is not None else why)
 
 
-def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
+def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True, fused=True):
     """The cache key of the grouped library of ``model`` (cached on the model): a hash of
     the serialised flat residual (whose numerics the grouped kernels reproduce), the
     states' nominal values, the layout version, the compiler, its flags and CasADi's
-    version.  It needs no grouping, so a cached library is found without running the
-    group-by-type pass at all."""
+    version (and, for the MX path of the kernels, ``fused`` False).  It needs no
+    grouping, so a cached library is found without running the group-by-type pass at
+    all.  The number of threads is not in it (:func:`set_threads`)."""
     def key():
         h = hashlib.sha256()
         h.update(model.residual_function().serialize().encode())
@@ -411,9 +459,12 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
             from ltdmodel.codegen.kernels import vector_flags
             h.update(repr(("kernels", vector_flags(compiler))).encode())
         h.update(repr(("grouped", LAYOUT, compiler, tuple(flags), ca.__version__)).encode())
+        if kernels and not fused:
+            h.update(b"mx path")
         return h.hexdigest()[:24]
 
-    return model.function(("codegen-key", compiler, tuple(flags), kernels), key)
+    return model.function(("codegen-key", compiler, tuple(flags), kernels)
+                          + (() if fused or not kernels else ("mx",)), key)
 
 
 def restore_key(model, key, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
@@ -428,17 +479,56 @@ def library_path(key, directory=None):
 
 
 def grouped_library_functions(model, compiler="gcc", flags=GROUPED_FLAGS, directory=None,
-                              kernels=True):
+                              kernels=True, fused=True):
     """``(daeF, jacF)`` of the compiled grouped library of ``model`` (built if needed), the
     scaled residual and its Jacobian blocks as external Functions (for benchmarks and for
     other solvers, such as scipy's, on the same kernels)."""
     f, why = grouped_dae_function(model, compiler=compiler, flags=flags, directory=directory,
-                                  kernels=kernels)
+                                  kernels=kernels, fused=fused)
     if f is None:
         raise RuntimeError(f"no compiled library for model '{model.name}': {why}")
     directory = Path(directory) if directory else cache_dir()
-    lib = str(directory / f"ltd_{grouped_key(model, compiler, flags, kernels)}.so")
+    lib = str(directory / f"ltd_{grouped_key(model, compiler, flags, kernels, fused)}.so")
     return ca.external("daeF", lib), ca.external("jacF", lib)
+
+
+#: the fused libraries loaded in this process: path -> their thread setter (ctypes)
+_FUSED = {}
+#: the number of threads set by :func:`set_threads` (None: ``config.threads()``)
+_THREADS = [None]
+
+
+def threads():
+    """The number of threads the fused libraries run on: :func:`set_threads`'s, else
+    ``LTDMODEL_THREADS`` (:func:`ltdmodel.config.threads`)."""
+    return _THREADS[0] if _THREADS[0] is not None else config.threads()
+
+
+def set_threads(n):
+    """Run the fused residual and Jacobian of every library of this process on ``n``
+    threads (1 or 2; None: back to ``LTDMODEL_THREADS``), from the next call on."""
+    _THREADS[0] = None if n is None else max(1, int(n))
+    for setter in _FUSED.values():
+        setter(min(threads(), 2), config.THREAD_SPIN_US)
+
+
+def configure_threads(lib, key):
+    """Give the fused library ``lib`` (of cache key ``key``) the number of threads of
+    :func:`threads`; returns it, or 0 if ``lib`` has no fused program."""
+    import ctypes
+
+    lib = str(lib)
+    if lib not in _FUSED:
+        try:
+            setter = getattr(ctypes.CDLL(lib), f"ltd{key}_set_threads")
+        except (OSError, AttributeError):
+            return 0
+        setter.argtypes = [ctypes.c_int, ctypes.c_int]
+        setter.restype = None
+        _FUSED[lib] = setter  # the handle keeps the library loaded
+    n = min(threads(), 2)
+    _FUSED[lib](n, config.THREAD_SPIN_US)
+    return n
 
 
 def model_dae_function(model, **kw):

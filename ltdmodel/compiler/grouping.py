@@ -236,6 +236,9 @@ class JacobianProgram:
     row: list
     start: np.ndarray = None
     scale: list = None
+    #: the end of each level's rows of ``B`` (after ``start``): a level's rows read only
+    #: rows of the levels before it (so its rows can run in parallel)
+    level_rows: list = None
 
     @property
     def n_values(self):
@@ -256,6 +259,7 @@ def _jacobian_program(dae):
     rows = {w: ((w, w),) for w in range(nxz)}  # W position -> ((column, B index), ...)
     ptr, ia, ib = [0], [], []
     nbuf, offset, var_of = nxz, 0, {}
+    level_rows = []
     for level in dae.levels:
         new = {}
         for gi in level:
@@ -284,6 +288,7 @@ def _jacobian_program(dae):
                     new[g.base + c * g.n_out + r] = tuple(entries)
             offset += nnz * g.n
         rows.update(new)
+        level_rows.append(len(ptr) - 1)
     final = list(dae.ode_index) + list(dae.alg_index)
     blocks = {k: ([], [], [], []) for k in range(4)}  # rows, cols, B index, final row
     for i, w in enumerate(final):
@@ -304,7 +309,8 @@ def _jacobian_program(dae):
         take.append(bb[order].astype(int) if rr.size else np.array([], dtype=int))
         row.append(ss[order].astype(int) if rr.size else np.array([], dtype=int))
     return JacobianProgram(var_of, np.array(ptr), np.array(ia, dtype=int),
-                           np.array(ib, dtype=int), sparsity, take, row)
+                           np.array(ib, dtype=int), sparsity, take, row,
+                           level_rows=level_rows)
 
 
 def _signature(f):

@@ -323,6 +323,16 @@ def _progress(total, enabled):
     return tqdm(total=total, desc="scenarios", unit="run", leave=False)
 
 
+def run_in_worker(target, index, scenario):
+    """:func:`run_scenario` in a sweep's worker process (local or Dask): the compiled
+    residual and Jacobian on one thread (``ltdmodel.codegen.library.set_threads``), since
+    two workers already fill two cores."""
+    from ltdmodel.codegen import library
+
+    library.set_threads(1)
+    return run_scenario(target, index, scenario)
+
+
 def _inline(target, scenarios, bar):
     rows = []
     for i, s in enumerate(scenarios):
@@ -339,7 +349,7 @@ def _processes(target, scenarios, workers, bar, retries):
     ctx = multiprocessing.get_context("spawn")
     for _ in range(retries + 1):
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(run_scenario, target, i, scenarios[i]): i for i in todo}
+            futures = {pool.submit(run_in_worker, target, i, scenarios[i]): i for i in todo}
             for fut in cf.as_completed(futures):
                 i = futures[fut]
                 try:
@@ -361,7 +371,7 @@ def _processes(target, scenarios, workers, bar, retries):
 
 
 def _dask(client, target, scenarios, bar, retries):
-    futures = [client.submit(run_scenario, target, i, s, pure=False, retries=retries,
+    futures = [client.submit(run_in_worker, target, i, s, pure=False, retries=retries,
                              key=f"ltd-scenario-{i}-{os.getpid()}-{time.time_ns()}")
                for i, s in enumerate(scenarios)]
     rows = [None] * len(scenarios)

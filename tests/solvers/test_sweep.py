@@ -215,3 +215,20 @@ def test_per_wagon_parameters_are_drawn_independently_and_reduce_to_the_shared_t
     assert res.rows[-1]["max_coupler_force_kN"] == pytest.approx(
         _peak(plain)["max_coupler_force_kN"], rel=1e-9)
     assert len({round(r["max_coupler_force_kN"], 6) for r in res.rows}) == 4
+
+
+def _threads_of_the_run(res):
+    """The threads the compiled residual and Jacobian ran on (ltdmodel.codegen.library)."""
+    from ltdmodel.codegen import library
+
+    return {"threads": library.threads(), "peak_kN": float(-res["s.f"].min() / 1e3)}
+
+
+def test_sweep_workers_run_the_compiled_calls_on_one_thread(monkeypatch):
+    """Two worker processes already fill two cores: each runs with LTDMODEL_THREADS 1,
+    whatever this process's setting; inline, the setting stays."""
+    monkeypatch.setenv("LTDMODEL_THREADS", "2")
+    target = ModelTarget(_two_masses, np.linspace(0, 0.05, 51), _threads_of_the_run)
+    scenarios = grid(**{"s.c": (1e6, 2e6, 2)})
+    assert [r["threads"] for r in sweep(target, scenarios, workers=2).rows] == [1, 1]
+    assert [r["threads"] for r in sweep(target, scenarios, "inline").rows] == [2, 2]

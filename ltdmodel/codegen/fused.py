@@ -1,0 +1,619 @@
+"""The fused residual and Jacobian: the whole grouped model in two C functions of our own,
+run on the calling thread and one worker thread.
+
+The grouped library's ``daeF`` and ``jacF`` were MX graphs (gathers ``W[gather]``,
+reshapes, transposes, vertcats around the kernel calls) that CasADi's code generator
+wrote as C: about a third of a residual call.  Here one C function does what that graph
+did, operation for operation, so the values are the same to the last bit:
+
+* the work vector ``W = [x * nom; z; p; t; constants; group outputs ...]``;
+* level after level, each group gathers its inputs from ``W`` by an index array into its
+  transposed input buffer (the padded lanes copies of the last instance, as
+  ``GroupedDAE.expressions`` pads them), runs its kernel's loop (the template's
+  instructions, :func:`ltdmodel.codegen.kernels.body`) and stores its outputs at
+  ``W[g.base + c * n_out + r]``;
+* ``ode = W[ode_index] * inv`` (``inv = 1.0 / nom`` in double) and ``alg = W[alg_index]``.
+
+The Jacobian function does the same with the "valjac" kernels (outputs and template
+Jacobian values from one loop) and then the chain program of
+:func:`ltdmodel.codegen.kernels.chain_source`.
+
+**Threads.**  Each level's work is split between the calling thread and one persistent
+worker thread by a static schedule (:func:`schedule`): a large group's lanes in two
+ranges split at a multiple of :data:`ltdmodel.codegen.kernels.LANES` (so every instance
+goes through the same vector code as with one thread: bit-identical), small groups whole
+to the less loaded thread, the chain program's rows of a level in two ranges of about
+equal non-zeros; a barrier ends each level.  The worker spins for a while
+(``THREAD_SPIN_US``) when it waits and then blocks on a condition variable.  It is started
+at the first two-thread call; a forked child (``getpid()`` differs from the one recorded
+when the worker started) starts its own, and a call that finds the worker busy (another
+thread of the process in the same library) runs on its own thread alone.  The number of
+threads is set at run time by ``NAME_set_threads`` (``ltdmodel.codegen.library`` calls it
+with ``LTDMODEL_THREADS``): not part of the library or its cache key.
+
+The kernels' loops are written one C file per template, so gcc compiles them in
+parallel (:func:`sources`).
+"""
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from scipy.sparse import csr_matrix, kron
+from scipy.sparse import eye as speye
+from scipy.sparse import vstack as spvstack
+
+from ltdmodel.codegen import kernels
+
+#: task kinds (rows of four ints: kind, a, b, c)
+GROUP, CHAIN, COPY = 0, 2, 3
+#: tasks a phase is cut into (the larger groups into more)
+TASKS_PER_PHASE = 8
+#: phases at most (a model with more levels keeps the MX path)
+MAX_PHASES = 64
+
+
+class NotFused(ValueError):
+    """The model cannot be fused (a template without a kernel, a group without inputs):
+    the library keeps the MX path."""
+
+
+@dataclass
+class FusedGroup:
+    """One group as the fused function runs it (for one of the two functions)."""
+
+    index: int  # position in GroupedDAE.groups
+    f: ca.Function  # what the kernel evaluates per instance
+    n: int  # instances
+    lanes: int  # lanes of the kernel (n padded to a multiple of LANES)
+    n_out: int  # outputs stored in W
+    n_val: int  # Jacobian values stored in A after them (valjac; else 0)
+    base: int
+    a_offset: int
+    gather: np.ndarray  # (n_in, lanes) W positions, padded with the last instance
+    uniform: list  # inputs read from the thread's first lane
+    level: int
+    cost: float  # instructions x lanes, for the schedule
+
+
+def _groups(model, program, jacobian):
+    """The :class:`FusedGroup` list of the residual (``jacobian`` False) or of the
+    Jacobian function; raises :class:`NotFused`."""
+    out, a_offset = [], 0
+    for gi, g in enumerate(model.grouped.groups):
+        if not g.n_in:
+            raise NotFused(f"{g.name}: a template without inputs")
+        var = program.var.get(gi, ()) if jacobian else ()
+        f = g.value_and_jacobian(var) if var else g.template
+        lanes = kernels.lanes(g.n)
+        try:
+            kernels.body(f, lanes)
+        except kernels.Unsupported as err:
+            raise NotFused(str(err)) from None
+        n_val = g.jacobian_template(var)[1].nnz() if var else 0
+        gather = np.hstack([g.gather, np.repeat(g.gather[:, -1:], lanes - g.n, axis=1)])
+        uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
+        out.append(FusedGroup(gi, f, g.n, lanes, g.n_out, n_val, g.base, a_offset, gather,
+                              uniform, g.level, float(f.n_instructions() * lanes)))
+        a_offset += n_val * g.n
+    return out
+
+
+def _chunks(lo, hi, n, step=1):
+    """``[lo, hi)`` in at most ``n`` ranges of about equal length, bounds at multiples of
+    ``step`` from ``lo``."""
+    blocks = (hi - lo) // step
+    n = max(1, min(n, blocks))
+    cuts = [lo + step * (blocks * k // n) for k in range(n)] + [hi]
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+
+
+def phases(groups, levels, chain=None):
+    """The fused program's work as phases of tasks (rows kind, a, b, c): one phase per
+    level of :data:`GROUP` tasks (group a's lanes b to c, in ranges of whole multiples of
+    LANES), then for the Jacobian (``chain``: the program's ``ptr``, its row bounds by
+    level or None, the four blocks' sizes) one phase per level of :data:`CHAIN` tasks (the
+    chain program's rows b to c) and one of :data:`COPY` tasks (block a's entries b to c).
+    A phase's tasks may run on either thread in any order (they write apart and read only
+    earlier phases); about :data:`TASKS_PER_PHASE` of them, largest first, so that two
+    threads share a phase evenly, and one thread alone does all when the other is late."""
+    out = []
+    for lv in levels:
+        members = [g for g in groups if g.level == lv]
+        total = sum(g.cost for g in members) or 1.0
+        tasks = []
+        for g in members:
+            n = round(TASKS_PER_PHASE * g.cost / total)
+            for a, b in _chunks(0, g.lanes, n, kernels.LANES):
+                tasks.append((g.cost * (b - a) / g.lanes, (GROUP, g.index, a, b)))
+        out.append([t for _, t in sorted(tasks, key=lambda t: -t[0])])
+    if chain is not None:
+        ptr, bounds, sizes = chain
+        if bounds is None:  # rows of unknown levels: one task, in their order
+            out.append([(CHAIN, 0, 0, ptr.size - 1)])
+        else:
+            for lo, hi in zip(bounds[:-1], bounds[1:]):  # about equal non-zeros each
+                cuts = np.searchsorted(ptr, np.linspace(ptr[lo], ptr[hi], TASKS_PER_PHASE + 1))
+                cuts = sorted({min(max(int(c), lo), hi) for c in cuts} | {lo, hi})
+                out.append([(CHAIN, 0, a, b) for a, b in zip(cuts[:-1], cuts[1:])])
+        out.append([(COPY, k, a, b) for k, size in enumerate(sizes)
+                    for a, b in _chunks(0, size, 2)])
+    return out
+
+
+def _levels_of_rows(program):
+    """The chain program's row bounds by level (None when the program does not record
+    them: then the rows run in their order as one task)."""
+    bounds = getattr(program, "level_rows", None)
+    if bounds is None:
+        return None
+    return [0] + [int(b) for b in bounds]
+
+
+def sparsity(model):
+    """The Jacobian sparsity of the fused residual's outputs (ode, alg) with respect to
+    its inputs (t, x, z, p), propagated through the groups' template sparsities level by
+    level (what CasADi finds through the MX graph with the kernels' declared patterns)."""
+    g = model.grouped
+    nx, nz, np_ = g.nx, g.nz, g.np
+    n_fixed = nx + nz + np_ + 1
+    # columns: t, x, z, p (the inputs' order); W holds x, z, p, t
+    cols = np.concatenate([[nx + nz + np_], np.arange(nx + nz + np_)])
+    dep = csr_matrix((np.ones(n_fixed), (cols, np.arange(n_fixed))), shape=(n_fixed, n_fixed))
+    rows = [dep, csr_matrix((g.constants.size, n_fixed))]
+    blocks = {}
+    for level in g.levels:
+        D = spvstack(rows, format="csr")
+        for gi in level:
+            grp = g.groups[gi]
+            js = ca.jacobian_sparsity(grp.template.call([grp.template.sx_in(0)])[0],
+                                      grp.template.sx_in(0))
+            S = csr_matrix((np.ones(js.nnz()), (js.row(), js.get_col())), shape=js.shape)
+            M = D[grp.gather.ravel(order="F")]
+            blocks[gi] = (kron(speye(grp.n, format="csr"), S, format="csr") @ M)
+        for gi in level:
+            rows.append(blocks[gi])
+    D = spvstack(rows, format="csr")
+    out = []
+    for index in (g.ode_index, g.alg_index):
+        R = D[index] if index.size else csr_matrix((0, n_fixed))
+        R = R.tocsc()
+        parts = []
+        for a, b in ((0, 1), (1, 1 + nx), (1 + nx, 1 + nx + nz), (1 + nx + nz, n_fixed)):
+            blk = R[:, a:b].tocoo()
+            keep = blk.data != 0
+            parts.append(ca.Sparsity.triplet(R.shape[0], b - a, blk.row[keep].tolist(),
+                                             blk.col[keep].tolist()))
+        out.append(parts)
+    return out
+
+
+# ---- C -------------------------------------------------------------------------------------
+_POOL = r"""
+/* a counter threads wait on: they spin, then block on its condition variable */
+typedef struct {
+  pthread_cond_t cond;
+  atomic_int sleepers;
+} LTDP_event;
+
+/* the worker thread: one per library and process, started at the first two-thread call */
+typedef struct {
+  pthread_mutex_t mutex;
+  pthread_mutex_t busy;          /* held by the caller that uses the worker */
+  atomic_long go;                /* jobs posted */
+  atomic_long released;          /* jobs the worker has let go of */
+  atomic_intptr_t slot;          /* the job posted (0: none, 1: the worker has it) */
+  LTDP_event on_go, on_released, on_done;
+  pid_t pid;                     /* the process the worker runs in (0: none) */
+} LTDP_pool_t;
+static LTDP_pool_t LTDP_pool;
+static pid_t LTDP_pool_pid_init = 0;  /* the process whose pool is initialised */
+static int LTDP_threads = 1;
+static long LTDP_spin_ns = 50000;
+
+void LTDP_set_threads(int n, int spin_us) {
+  LTDP_threads = n >= 2 ? 2 : 1;
+  LTDP_spin_ns = spin_us < 0 ? 0 : 1000L * spin_us;
+}
+
+static long LTDP_now_ns(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec * 1000000000L + ts.tv_nsec;
+}
+
+static void LTDP_relax(void) {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+
+/* wait until *v >= target: spin, then block on ev */
+static void LTDP_wait(atomic_long* v, long target, LTDP_event* ev) {
+  long t0 = 0;
+  int k = 0;
+  while (atomic_load(v) < target) {
+    LTDP_relax();
+    if (++k % 64) continue;
+    if (!t0) t0 = LTDP_now_ns();
+    else if (LTDP_now_ns() - t0 > LTDP_spin_ns) break;
+  }
+  if (atomic_load(v) >= target) return;
+  pthread_mutex_lock(&LTDP_pool.mutex);
+  atomic_fetch_add(&ev->sleepers, 1);
+  while (atomic_load(v) < target) pthread_cond_wait(&ev->cond, &LTDP_pool.mutex);
+  atomic_fetch_sub(&ev->sleepers, 1);
+  pthread_mutex_unlock(&LTDP_pool.mutex);
+}
+
+/* *v += 1, and wake whoever blocks on ev (sequentially consistent: a waiter that found *v
+   low has counted itself a sleeper before this reads the sleepers) */
+static void LTDP_post(atomic_long* v, LTDP_event* ev) {
+  atomic_fetch_add(v, 1);
+  if (atomic_load(&ev->sleepers)) {
+    pthread_mutex_lock(&LTDP_pool.mutex);
+    pthread_cond_broadcast(&ev->cond);
+    pthread_mutex_unlock(&LTDP_pool.mutex);
+  }
+}
+
+static void LTDP_task(LTDP_job* job, const int* t);
+
+/* the job's phases in order; within one, the tasks go to whichever thread claims them
+   first, and a phase ends when all its tasks are done (by either thread) */
+static void LTDP_run(LTDP_job* job) {
+  int ph, lo, n, k;
+  for (ph = 0; ph < job->n_phases; ++ph) {
+    lo = ph ? job->ends[ph - 1] : 0;
+    n = job->ends[ph] - lo;
+    while ((k = (int)atomic_fetch_add(&job->next[ph], 1)) < n) {
+      LTDP_task(job, job->tasks + 4 * (lo + k));
+      LTDP_post(&job->done[ph], &LTDP_pool.on_done);
+    }
+    LTDP_wait(&job->done[ph], n, &LTDP_pool.on_done);
+  }
+}
+
+static void* LTDP_worker(void* unused) {
+  long seen = 0;
+  intptr_t j;
+  (void)unused;
+  for (;;) {
+    LTDP_wait(&LTDP_pool.go, seen + 1, &LTDP_pool.on_go);
+    seen = atomic_load(&LTDP_pool.go);
+    j = atomic_load(&LTDP_pool.slot);
+    if (j > 1 && atomic_compare_exchange_strong(&LTDP_pool.slot, &j, 1)) {
+      LTDP_run((LTDP_job*)j);
+      atomic_store(&LTDP_pool.slot, 0);
+      LTDP_post(&LTDP_pool.released, &LTDP_pool.on_released);
+    }
+  }
+  return 0;
+}
+
+/* a fresh pool in this process: after a fork the parent's worker does not exist here and
+   its locks may be in any state */
+static void LTDP_pool_init(void) {
+  memset(&LTDP_pool, 0, sizeof(LTDP_pool));
+  pthread_mutex_init(&LTDP_pool.mutex, 0);
+  pthread_cond_init(&LTDP_pool.on_go.cond, 0);
+  pthread_cond_init(&LTDP_pool.on_released.cond, 0);
+  pthread_cond_init(&LTDP_pool.on_done.cond, 0);
+  pthread_mutex_init(&LTDP_pool.busy, 0);
+  LTDP_pool_pid_init = getpid();
+}
+
+/* start the worker if this process has none; 0 if it cannot run */
+static int LTDP_start(void) {
+  pthread_t th;
+  pthread_attr_t attr;
+  sigset_t all, old;
+  Dl_info info;
+  int ok;
+  if (LTDP_pool.pid == getpid()) return 1;
+  /* the library must stay loaded while its thread lives */
+  if (dladdr((void*)&LTDP_start, &info) && info.dli_fname)
+    dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+  pthread_attr_init(&attr);
+  pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED);
+  sigfillset(&all);
+  pthread_sigmask(SIG_SETMASK, &all, &old);  /* signals stay with the process's threads */
+  ok = pthread_create(&th, &attr, LTDP_worker, 0) == 0;
+  pthread_sigmask(SIG_SETMASK, &old, 0);
+  pthread_attr_destroy(&attr);
+  if (ok) LTDP_pool.pid = getpid();
+  return ok;
+}
+
+/* run a job on this thread, with the worker's help if there is one: the caller returns
+   only when the worker has let go of the job (or never took it) */
+static void LTDP_dispatch(LTDP_job* job) {
+  intptr_t mine = (intptr_t)job;
+  long released;
+  if (LTDP_threads < 2) { LTDP_run(job); return; }
+  if (LTDP_pool_pid_init != getpid()) LTDP_pool_init();
+  if (pthread_mutex_trylock(&LTDP_pool.busy) != 0) { LTDP_run(job); return; }
+  if (!LTDP_start()) { pthread_mutex_unlock(&LTDP_pool.busy); LTDP_run(job); return; }
+  released = atomic_load(&LTDP_pool.released);
+  atomic_store(&LTDP_pool.slot, mine);
+  LTDP_post(&LTDP_pool.go, &LTDP_pool.on_go);
+  LTDP_run(job);
+  if (!atomic_compare_exchange_strong(&LTDP_pool.slot, &mine, 0))
+    LTDP_wait(&LTDP_pool.released, released + 1, &LTDP_pool.on_released);
+  pthread_mutex_unlock(&LTDP_pool.busy);
+}
+
+static void LTDP_group(const LTDP_group_t* g, casadi_real* W, casadi_real* buf,
+                       casadi_real* A, casadi_int c0, casadi_int c1) {
+  casadi_real* in = buf + g->ibuf;
+  casadi_real* out = buf + g->obuf;
+  casadi_int L = g->lanes, k, c, r, ce = c1 < g->n ? c1 : g->n;
+  for (k = 0; k < g->n_in; ++k) {
+    const int* G = g->gather + k * L;
+    casadi_real* d = in + k * L;
+    for (c = c0; c < c1; ++c) d[c] = W[G[c]];
+  }
+  g->kernel(in, out, c0, c1);
+  for (c = c0; c < ce; ++c) {
+    casadi_real* o = W + g->base + c * g->n_out;
+    for (r = 0; r < g->n_out; ++r) o[r] = out[r * L + c];
+  }
+  for (c = c0; c < ce && g->n_val; ++c) {
+    casadi_real* a = A + g->a_offset + c * g->n_val;
+    for (r = 0; r < g->n_val; ++r) a[r] = out[(g->n_out + r) * L + c];
+  }
+}
+
+static void LTDP_task(LTDP_job* job, const int* t) {
+  casadi_int i, j;
+  switch (t[0]) {
+    case 0: LTDP_group(job->groups + t[1], job->W, job->buf, job->A, t[2], t[3]); break;
+    case 2:
+      for (i = t[2]; i < t[3]; ++i) {
+        casadi_real acc = 0;
+        for (j = LTDP_ptr[i]; j < LTDP_ptr[i + 1]; ++j)
+          acc += job->A[LTDP_ia[j]] * job->B[LTDP_ib[j]];
+        job->B[LTDP_n0 + i] = acc;
+      }
+      break;
+    case 3:
+      if (job->res[t[1]])
+        for (i = t[2]; i < t[3]; ++i)
+          job->res[t[1]][i] = job->B[LTDP_take[t[1]][i]] * LTDP_scale[t[1]][i];
+      break;
+  }
+}
+
+/* W = [x * nom; z; p; t; constants] */
+static void LTDP_fill(const casadi_real** arg, casadi_real* W) {
+  casadi_int i;
+  for (i = 0; i < LTDP_nx; ++i) W[i] = arg[1] ? arg[1][i] * LTDP_nom[i] : 0;
+  for (i = 0; i < LTDP_nz; ++i) W[LTDP_nx + i] = arg[2] ? arg[2][i] : 0;
+  for (i = 0; i < LTDP_np; ++i) W[LTDP_nx + LTDP_nz + i] = arg[3] ? arg[3][i] : 0;
+  W[LTDP_nx + LTDP_nz + LTDP_np] = arg[0] ? arg[0][0] : 0;
+  for (i = 0; i < LTDP_nconst; ++i) W[LTDP_nx + LTDP_nz + LTDP_np + 1 + i] = LTDP_constants[i];
+}
+"""
+
+_HEAD = r"""#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdatomic.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+#ifndef casadi_real
+#define casadi_real double
+#endif
+#ifndef casadi_int
+#define casadi_int long long int
+#endif
+typedef void (*LTDP_kernel_t)(const casadi_real* restrict, casadi_real* restrict, casadi_int,
+                           casadi_int);
+typedef struct {
+  LTDP_kernel_t kernel;
+  casadi_int n, lanes, n_in, n_out, n_val, base, a_offset, ibuf, obuf;
+  const int* gather;
+} LTDP_group_t;
+#define LTDP_MAX_PHASES 64
+typedef struct {
+  const LTDP_group_t* groups;
+  const int* tasks;              /* rows kind, a, b, c; phase k ends at row ends[k] */
+  const int* ends;
+  int n_phases;
+  casadi_real *W, *buf, *A, *B;
+  casadi_real** res;
+  atomic_long next[LTDP_MAX_PHASES], done[LTDP_MAX_PHASES];  /* claimed, finished */
+} LTDP_job;
+"""
+
+_KERNEL = """
+void {name}(const casadi_real* restrict x, casadi_real* restrict y, casadi_int c0,
+            casadi_int c1) {{
+  /* the lanes c0 to c1 (multiples of LANES), counted so that gcc sees a multiple of the
+     vector width: no scalar remainder, whose maths would round differently */
+  casadi_int m = ((c1 - c0) / {lanes}) * {lanes}, i;
+  #pragma omp simd
+  for (i = 0; i < m; ++i) {{
+    casadi_int c = c0 + i;
+    {decl}
+      {stmts}
+  }}
+}}
+"""
+
+def _interface(name, ins, outs, work, jac=None):
+    """CasADi's external-function interface of ``name``: its inputs' and outputs'
+    sparsities (``ins``, ``outs``: lists of ca.Sparsity), its work sizes (args, results,
+    reals) and, if given, the Jacobian sparsity of output o with respect to input i at
+    ``jac[o][i]`` (CasADi reads it as ``jac_NAME_sparsity_out(o * n_in + i)``)."""
+    c = []
+
+    def table(fn, sps):
+        arrays = "".join(kernels.c_array("casadi_int", f"{fn}_s{k}", sp.compress())
+                         for k, sp in enumerate(sps))
+        cases = "".join(f"    case {k}: return {fn}_s{k};\n" for k in range(len(sps)))
+        return arrays + (f"const casadi_int* {fn}(casadi_int i) {{\n  switch (i) {{\n"
+                         f"{cases}    default: return 0;\n  }}\n}}\n")
+
+    c.append(f"casadi_int {name}_n_in(void) {{ return {len(ins)}; }}\n"
+             f"casadi_int {name}_n_out(void) {{ return {len(outs)}; }}\n")
+    c.append(table(f"{name}_sparsity_in", ins))
+    c.append(table(f"{name}_sparsity_out", outs))
+    if jac is not None:
+        c.append(table(f"jac_{name}_sparsity_in", ins))
+        c.append(table(f"jac_{name}_sparsity_out", [sp for row in jac for sp in row]))
+    n_arg, n_res, n_w = work
+    c.append(f"""int {name}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
+                casadi_int* sz_w) {{
+  if (sz_arg) *sz_arg = {n_arg};
+  if (sz_res) *sz_res = {n_res};
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = {n_w};
+  return 0;
+}}
+""")
+    return "".join(c)
+
+
+def _buffers(groups, levels):
+    """Offsets of each group's transposed input and output buffers (one region per level,
+    the groups of a level side by side: their threads write them at once); the size."""
+    size = 0
+    offsets = {}
+    for lv in levels:
+        off = 0
+        for g in (g for g in groups if g.level == lv):
+            ibuf = off
+            off += g.gather.shape[0] * g.lanes
+            offsets[g.index] = (ibuf, off)
+            off += (g.n_out + g.n_val) * g.lanes
+        size = max(size, off)
+    return offsets, size
+
+
+@dataclass
+class Program:
+    """The fused program's C files and what the library needs to know of them."""
+
+    files: dict  # file name -> C source
+    residual: str  # external names
+    jacobian: str
+    set_threads: str
+
+
+def program(model, jacobian_program, name):
+    """The fused residual ``NAME_res(t, x, z, p) -> (ode, alg)`` and Jacobian
+    ``NAME_jac(t, x, z, p) -> (ode/x, alg/x, ode/z, alg/z)`` of ``model`` (scaled as
+    :meth:`Model.dae`; ``jacobian_program``: its :class:`JacobianProgram`) as C files:
+    one per template's kernels and one of the dispatch (pool, gathers, chain).  Raises
+    :class:`NotFused` when a template has no kernel."""
+    gd = model.grouped
+    jp = jacobian_program
+    nom = np.asarray(model.state_nominal, dtype=float)
+    nx, nz, np_ = gd.nx, gd.nz, gd.np
+    levels = sorted({g.level for g in gd.groups})
+    funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
+    files, decls = {}, []
+    for gi in range(len(gd.groups)):
+        parts = [kernels.PRELUDE, kernels.declarations()]
+        for kind in ("res", "jac"):
+            fg = funcs[kind][gi]
+            if kind == "jac" and fg.f is funcs["res"][gi].f:
+                continue  # no derivative: the residual's kernel
+            # every input read per lane: hoisted out of the loop, what depends only on
+            # uniform inputs would be computed by scalar maths, which rounds differently
+            # from the vector maths the kernels of the MX path use for it
+            decl, lines = kernels.body(fg.f, fg.lanes)
+            kname = f"{name}_k{gi}_{kind}"
+            parts.append(_KERNEL.format(name=kname, decl=decl, lanes=kernels.LANES,
+                                        stmts="\n      ".join(lines)))
+            decls.append(f"void {kname}(const casadi_real* restrict, casadi_real* restrict, "
+                         "casadi_int, casadi_int);\n")
+        files[f"{name}_k{gi}.c"] = "".join(parts)
+
+    out = [_HEAD.replace("LTDP_", f"{name}_"), "".join(decls)]
+    arr, ca_ = kernels.c_array, kernels.c_const
+    out += [arr("casadi_real", "LTDP_nom", nom, ca_),
+            arr("casadi_real", "LTDP_inv", 1.0 / nom, ca_),
+            arr("casadi_real", "LTDP_constants", gd.constants, ca_),
+            arr("int", "LTDP_ode", gd.ode_index), arr("int", "LTDP_alg", gd.alg_index),
+            f"#define LTDP_nx {nx}\n#define LTDP_nz {nz}\n#define LTDP_np {np_}\n"
+            f"#define LTDP_nconst {gd.constants.size}\n"]
+    for gi, g in enumerate(funcs["res"]):
+        out.append(arr("int", f"LTDP_G{gi}", g.gather.ravel(order="C")))
+    # the chain program (kernels.chain_source's, its rows by level)
+    out += [arr("casadi_real", "LTDP_bstart", jp.start, ca_), arr("int", "LTDP_ptr", jp.ptr),
+            arr("int", "LTDP_ia", jp.ia), arr("int", "LTDP_ib", jp.ib),
+            f"#define LTDP_n0 {jp.start.size}\n"]
+    for k in range(4):
+        out += [arr("int", f"LTDP_take{k}", jp.take[k]),
+                arr("casadi_real", f"LTDP_scale{k}", jp.scale[k], ca_)]
+    out.append("static const int* LTDP_take[4] = {LTDP_take0, LTDP_take1, LTDP_take2, "
+               "LTDP_take3};\nstatic const casadi_real* LTDP_scale[4] = {LTDP_scale0, "
+               "LTDP_scale1, LTDP_scale2, LTDP_scale3};\n")
+    work, tables = {}, {}
+    for kind, groups in funcs.items():
+        offsets, size = _buffers(groups, levels)
+        rows = []
+        for g in groups:
+            kname = f"{name}_k{g.index}_{kind}"
+            if kind == "jac" and g.f is funcs["res"][g.index].f:
+                kname = f"{name}_k{g.index}_res"
+            ib, ob = offsets[g.index]
+            rows.append(f"  {{{kname}, {g.n}, {g.lanes}, {g.gather.shape[0]}, {g.n_out}, "
+                        f"{g.n_val}, {g.base}, {g.a_offset}, {ib}, {ob}, LTDP_G{g.index}}}")
+        out.append(f"static const LTDP_group_t LTDP_g{kind}[{len(rows)}] = {{\n"
+                   + ",\n".join(rows) + "\n};\n")
+        chain = None
+        if kind == "jac":
+            chain = (jp.ptr, _levels_of_rows(jp), [t.size for t in jp.take])
+        ph = phases(groups, levels, chain)
+        if len(ph) > MAX_PHASES:
+            raise NotFused(f"{len(ph)} phases, more than {MAX_PHASES}")
+        flat = [v for tasks in ph for task in tasks for v in task]
+        out += [arr("int", f"LTDP_t{kind}", flat),
+                arr("int", f"LTDP_e{kind}", np.cumsum([len(t) for t in ph]))]
+        tables[kind] = len(ph)
+        n_values = jp.n_values if kind == "jac" else 0
+        n_buffer = jp.n_buffer if kind == "jac" else 0
+        work[kind] = (gd.n_work, size, max(n_values, 1) if kind == "jac" else 0, n_buffer)
+    out.append(_POOL)
+
+    def job(kind):
+        W, size, n_a, _ = work[kind]
+        a = f"w + {W + size}" if kind == "jac" else "0"
+        b = f"w + {W + size + n_a}" if kind == "jac" else "0"
+        return (f"  LTDP_job job = {{LTDP_g{kind}, LTDP_t{kind}, LTDP_e{kind}, "
+                f"{tables[kind]}, w, w + {W}, {a}, {b}, res}};\n"
+                "  for (i = 0; i < LTDP_MAX_PHASES; ++i) {\n"
+                "    atomic_init(&job.next[i], 0);\n    atomic_init(&job.done[i], 0);\n  }\n")
+
+    dense = [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(nx, 1), ca.Sparsity.dense(nz, 1),
+             ca.Sparsity.dense(np_, 1)]
+    res_name, jac_name = f"{name}_res", f"{name}_jac"
+    out.append(_interface(res_name, dense, dense[1:3], (4, 2, sum(work["res"][:2])),
+                          sparsity(model)))
+    out.append(f"""int {res_name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
+           casadi_real* w, int mem) {{
+  casadi_int i;
+{job("res")}  LTDP_fill(arg, w);
+  LTDP_dispatch(&job);
+  if (res[0]) for (i = 0; i < LTDP_nx; ++i) res[0][i] = w[LTDP_ode[i]] * LTDP_inv[i];
+  if (res[1]) for (i = 0; i < LTDP_nz; ++i) res[1][i] = w[LTDP_alg[i]];
+  return 0;
+}}
+""")
+    out.append(_interface(jac_name, dense, jp.sparsity, (4, 4, sum(work["jac"]))))
+    out.append(f"""int {jac_name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
+           casadi_real* w, int mem) {{
+  casadi_int i;
+{job("jac")}  LTDP_fill(arg, w);
+  for (i = 0; i < LTDP_n0; ++i) job.B[i] = LTDP_bstart[i];
+  LTDP_dispatch(&job);
+  return 0;
+}}
+""")
+    files[f"{name}_fused.c"] = "".join(out).replace("LTDP_", f"{name}_")
+    return Program(files, res_name, jac_name, f"{name}_set_threads")
