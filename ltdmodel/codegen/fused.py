@@ -235,6 +235,8 @@ static void LTDP_wait(atomic_long* v, long target, LTDP_event* ev) {
   while (atomic_load(v) < target) {
     LTDP_relax();
     if (++k % 64) continue;
+    /* the other thread may wait for this core (a loaded machine): let it run */
+    sched_yield();
     if (!t0) t0 = LTDP_now_ns();
     else if (LTDP_now_ns() - t0 > LTDP_spin_ns) break;
   }
@@ -398,6 +400,7 @@ static void LTDP_fill(const casadi_real** arg, casadi_real* W) {
 _HEAD = r"""#define _GNU_SOURCE
 #include <dlfcn.h>
 #include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <string.h>
@@ -442,6 +445,14 @@ void {name}(const casadi_real* restrict x, casadi_real* restrict y, casadi_int c
   }}
 }}
 """
+
+def source_version():
+    """A hash of the fused program's fixed C (part of the library's cache key: a library
+    built with other C is not taken for this one)."""
+    import hashlib
+
+    return hashlib.sha256((_HEAD + _POOL + _KERNEL).encode()).hexdigest()[:16]
+
 
 def _interface(name, ins, outs, work, jac=None):
     """CasADi's external-function interface of ``name``: its inputs' and outputs'

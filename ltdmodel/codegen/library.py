@@ -298,25 +298,35 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
             uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
             found[(g.name, kind)] = (f, kernels.lanes(g.n), f"ltd{key}_{g.name}_{kind}",
                                      uniform)
-    src = Path(tmp) / "kernels.c"
     chain_name = f"ltd{key}_chain"
     with_derivatives = {v[2] for (_, kind), v in found.items() if kind == "res"}
-    src.write_text(kernels.source(list(found.values()), with_derivatives,
-                                  (derivatives,) if derivatives else ())
-                   + kernels.chain_source(program, chain_name))
-    obj, so = Path(tmp) / "kernels.o", Path(tmp) / "kernels.so"
+    # one C file per template (its kernels) and one of the chain program, compiled in
+    # parallel: as one file, gcc took ~3/4 of a cold build's C phase (the same code and
+    # flags either way)
+    texts = {}
+    for (group, _), item in found.items():
+        texts.setdefault(group, []).append(item)
+    sources = []
+    for i, items in enumerate(list(texts.values()) + [None]):
+        src = Path(tmp) / f"kernels_{i}.c"
+        src.write_text(kernels.source(items, with_derivatives,
+                                      (derivatives,) if derivatives else ())
+                       if items is not None else
+                       kernels.PRELUDE + kernels.chain_source(program, chain_name))
+        sources.append(str(src))
+    so = Path(tmp) / "kernels.so"
     tk = time.perf_counter()
-    for cmd in ([compiler, *flags, *vec_flags, "-fPIC", "-c", str(src), "-o", str(obj)],
-                [compiler, "-shared", str(obj), "-o", str(so), *libs]):
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise CompileFailed(_failure(compiler, proc))
+    objects = _compile_parallel(compiler, (*flags, *vec_flags), sources)
+    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise CompileFailed(_failure(compiler, proc))
     stats["kernel_compile_time"] += time.perf_counter() - tk  # of compile_time (benchmarks)
     ext = {k: ca.external(name, str(so)) for k, (_, _, name, _) in found.items()}
     chain = ca.external(chain_name, str(so))
     fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)),
                             chain=lambda values: chain(values))
-    return fs, [str(obj)], libs
+    return fs, objects, libs
 
 
 def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
@@ -461,6 +471,9 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True, fused=
         h.update(repr(("grouped", LAYOUT, compiler, tuple(flags), ca.__version__)).encode())
         if kernels and not fused:
             h.update(b"mx path")
+        elif kernels:
+            from ltdmodel.codegen.fused import source_version
+            h.update(source_version().encode())
         return h.hexdigest()[:24]
 
     return model.function(("codegen-key", compiler, tuple(flags), kernels)
