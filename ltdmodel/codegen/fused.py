@@ -35,6 +35,7 @@ The kernels' loops are written one C file per template, so gcc compiles them in
 parallel (:func:`sources`).
 """
 
+import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -51,6 +52,9 @@ GROUP, CHAIN, COPY = 0, 2, 3
 TASKS_PER_PHASE = 8
 #: phases at most (a model with more levels keeps the MX path)
 MAX_PHASES = 64
+#: lanes a kernel runs at a time (a multiple of LANES): its outputs over them (and the
+#: Jacobian kernels' gathered inputs) fit the first-level cache
+BLOCK = 16
 
 
 class NotFused(ValueError):
@@ -259,17 +263,17 @@ static void LTDP_post(atomic_long* v, LTDP_event* ev) {
   }
 }
 
-static void LTDP_task(LTDP_job* job, const int* t);
+static void LTDP_task(LTDP_job* job, int tid, const int* t);
 
 /* the job's phases in order; within one, the tasks go to whichever thread claims them
    first, and a phase ends when all its tasks are done (by either thread) */
-static void LTDP_run(LTDP_job* job) {
+static void LTDP_run(LTDP_job* job, int tid) {
   int ph, lo, n, k;
   for (ph = 0; ph < job->n_phases; ++ph) {
     lo = ph ? job->ends[ph - 1] : 0;
     n = job->ends[ph] - lo;
     while ((k = (int)atomic_fetch_add(&job->next[ph], 1)) < n) {
-      LTDP_task(job, job->tasks + 4 * (lo + k));
+      LTDP_task(job, tid, job->tasks + 4 * (lo + k));
       LTDP_post(&job->done[ph], &LTDP_pool.on_done);
     }
     LTDP_wait(&job->done[ph], n, &LTDP_pool.on_done);
@@ -285,7 +289,7 @@ static void* LTDP_worker(void* unused) {
     seen = atomic_load(&LTDP_pool.go);
     j = atomic_load(&LTDP_pool.slot);
     if (j > 1 && atomic_compare_exchange_strong(&LTDP_pool.slot, &j, 1)) {
-      LTDP_run((LTDP_job*)j);
+      LTDP_run((LTDP_job*)j, 1);
       atomic_store(&LTDP_pool.slot, 0);
       LTDP_post(&LTDP_pool.released, &LTDP_pool.on_released);
     }
@@ -332,44 +336,54 @@ static int LTDP_start(void) {
 static void LTDP_dispatch(LTDP_job* job) {
   intptr_t mine = (intptr_t)job;
   long released;
-  if (LTDP_threads < 2) { LTDP_run(job); return; }
+  if (LTDP_threads < 2) { LTDP_run(job, 0); return; }
   if (LTDP_pool_pid_init != getpid()) LTDP_pool_init();
-  if (pthread_mutex_trylock(&LTDP_pool.busy) != 0) { LTDP_run(job); return; }
-  if (!LTDP_start()) { pthread_mutex_unlock(&LTDP_pool.busy); LTDP_run(job); return; }
+  if (pthread_mutex_trylock(&LTDP_pool.busy) != 0) { LTDP_run(job, 0); return; }
+  if (!LTDP_start()) { pthread_mutex_unlock(&LTDP_pool.busy); LTDP_run(job, 0); return; }
   released = atomic_load(&LTDP_pool.released);
   atomic_store(&LTDP_pool.slot, mine);
   LTDP_post(&LTDP_pool.go, &LTDP_pool.on_go);
-  LTDP_run(job);
+  LTDP_run(job, 0);
   if (!atomic_compare_exchange_strong(&LTDP_pool.slot, &mine, 0))
     LTDP_wait(&LTDP_pool.released, released + 1, &LTDP_pool.on_released);
   pthread_mutex_unlock(&LTDP_pool.busy);
 }
 
-static void LTDP_group(const LTDP_group_t* g, casadi_real* W, casadi_real* buf,
-                       casadi_real* A, casadi_int c0, casadi_int c1) {
-  casadi_real* in = buf + g->ibuf;
-  casadi_real* out = buf + g->obuf;
-  casadi_int L = g->lanes, k, c, r, ce = c1 < g->n ? c1 : g->n;
-  for (k = 0; k < g->n_in; ++k) {
-    const int* G = g->gather + k * L;
-    casadi_real* d = in + k * L;
-    for (c = c0; c < c1; ++c) d[c] = W[G[c]];
-  }
-  g->kernel(in, out, c0, c1);
-  for (c = c0; c < ce; ++c) {
-    casadi_real* o = W + g->base + c * g->n_out;
-    for (r = 0; r < g->n_out; ++r) o[r] = out[r * L + c];
-  }
-  for (c = c0; c < ce && g->n_val; ++c) {
-    casadi_real* a = A + g->a_offset + c * g->n_val;
-    for (r = 0; r < g->n_val; ++r) a[r] = out[(g->n_out + r) * L + c];
+/* group g's lanes c0 to c1, a block of BLOCK lanes at a time: its inputs gathered from W
+   into the thread's buffer (transposed, one row of BLOCK lanes an input: small enough to
+   stay in the first-level cache), the kernel, its outputs (and Jacobian values) stored */
+static void LTDP_group(const LTDP_group_t* g, casadi_real* W, casadi_real* A,
+                       casadi_real* buf, casadi_int c0, casadi_int c1) {
+  casadi_real* out = buf + g->n_in * LTDP_BLOCK;
+  casadi_int b, k, c, r, cnt, ce;
+  for (b = c0; b < c1; b += LTDP_BLOCK) {
+    cnt = c1 - b < LTDP_BLOCK ? c1 - b : LTDP_BLOCK;
+    if (g->direct) {
+      g->direct(W, g->gather + b, out, cnt);
+    } else {
+      for (k = 0; k < g->n_in; ++k) {
+        const int* G = g->gather + k * g->lanes + b;
+        casadi_real* d = buf + k * LTDP_BLOCK;
+        for (c = 0; c < cnt; ++c) d[c] = W[G[c]];
+      }
+      g->kernel(buf, out, cnt);
+    }
+    ce = g->n - b < cnt ? g->n - b : cnt;
+    for (c = 0; c < ce; ++c) {
+      casadi_real* o = W + g->base + (b + c) * g->n_out;
+      for (r = 0; r < g->n_out; ++r) o[r] = out[r * LTDP_BLOCK + c];
+    }
+    for (c = 0; c < ce && g->n_val; ++c) {
+      casadi_real* a = A + g->a_offset + (b + c) * g->n_val;
+      for (r = 0; r < g->n_val; ++r) a[r] = out[(g->n_out + r) * LTDP_BLOCK + c];
+    }
   }
 }
 
-static void LTDP_task(LTDP_job* job, const int* t) {
+static void LTDP_task(LTDP_job* job, int tid, const int* t) {
   casadi_int i, j;
   switch (t[0]) {
-    case 0: LTDP_group(job->groups + t[1], job->W, job->buf, job->A, t[2], t[3]); break;
+    case 0: LTDP_group(job->groups + t[1], job->W, job->A, job->buf[tid], t[2], t[3]); break;
     case 2:
       for (i = t[2]; i < t[3]; ++i) {
         casadi_real acc = 0;
@@ -412,46 +426,62 @@ _HEAD = r"""#define _GNU_SOURCE
 #ifndef casadi_int
 #define casadi_int long long int
 #endif
-typedef void (*LTDP_kernel_t)(const casadi_real* restrict, casadi_real* restrict, casadi_int,
-                           casadi_int);
+typedef void (*LTDP_kernel_t)(const casadi_real* restrict, casadi_real* restrict,
+                              casadi_int);
+typedef void (*LTDP_direct_t)(const casadi_real* restrict, const int* restrict,
+                              casadi_real* restrict, casadi_int);
 typedef struct {
-  LTDP_kernel_t kernel;
-  casadi_int n, lanes, n_in, n_out, n_val, base, a_offset, ibuf, obuf;
+  LTDP_kernel_t kernel;          /* reads the block buffer, or (direct) W */
+  LTDP_direct_t direct;
+  casadi_int n, lanes, n_in, n_out, n_val, base, a_offset;
   const int* gather;
 } LTDP_group_t;
 #define LTDP_MAX_PHASES 64
+#define LTDP_BLOCK {block}
 typedef struct {
   const LTDP_group_t* groups;
   const int* tasks;              /* rows kind, a, b, c; phase k ends at row ends[k] */
   const int* ends;
   int n_phases;
-  casadi_real *W, *buf, *A, *B;
+  casadi_real *W, *buf[2], *A, *B;   /* buf: each thread's block buffer */
   casadi_real** res;
   atomic_long next[LTDP_MAX_PHASES], done[LTDP_MAX_PHASES];  /* claimed, finished */
 } LTDP_job;
 """
 
 _KERNEL = """
-void {name}(const casadi_real* restrict x, casadi_real* restrict y, casadi_int c0,
-            casadi_int c1) {{
-  /* the lanes c0 to c1 (multiples of LANES), counted so that gcc sees a multiple of the
+void {name}({inputs}, casadi_real* restrict y, casadi_int n) {{
+  /* n lanes (a multiple of LANES) of a block, counted so that gcc sees a multiple of the
      vector width: no scalar remainder, whose maths would round differently */
-  casadi_int m = ((c1 - c0) / {lanes}) * {lanes}, i;
+  casadi_int m = (n / {lanes}) * {lanes}, c;
   #pragma omp simd
-  for (i = 0; i < m; ++i) {{
-    casadi_int c = c0 + i;
+  for (c = 0; c < m; ++c) {{
     {decl}
       {stmts}
   }}
 }}
 """
+#: a kernel's inputs: a block buffer (gathered before), or W through the index array
+_BUFFERED = "const casadi_real* restrict x"
+_DIRECT = "const casadi_real* restrict W, const int* restrict G"
+
 
 def source_version():
     """A hash of the fused program's fixed C (part of the library's cache key: a library
     built with other C is not taken for this one)."""
     import hashlib
 
-    return hashlib.sha256((_HEAD + _POOL + _KERNEL).encode()).hexdigest()[:16]
+    return hashlib.sha256((_HEAD + _POOL + _KERNEL + str(BLOCK)).encode()).hexdigest()[:16]
+
+
+def _direct(line, lanes):
+    """A kernel's statement reading input j of lane c from the block buffer
+    (``x[j*BLOCK + c]``) as one reading W through the group's index array (``W[G[j*lanes +
+    c]]``, G at the block's first lane)."""
+    m = re.fullmatch(r"(w\d+) = x\[(\d+) \+ c\];", line)
+    if not m:
+        return line
+    return f"{m.group(1)} = W[G[{int(m.group(2)) // BLOCK * lanes} + c]];"
 
 
 def _interface(name, ins, outs, work, jac=None):
@@ -488,20 +518,10 @@ def _interface(name, ins, outs, work, jac=None):
     return "".join(c)
 
 
-def _buffers(groups, levels):
-    """Offsets of each group's transposed input and output buffers (one region per level,
-    the groups of a level side by side: their threads write them at once); the size."""
-    size = 0
-    offsets = {}
-    for lv in levels:
-        off = 0
-        for g in (g for g in groups if g.level == lv):
-            ibuf = off
-            off += g.gather.shape[0] * g.lanes
-            offsets[g.index] = (ibuf, off)
-            off += (g.n_out + g.n_val) * g.lanes
-        size = max(size, off)
-    return offsets, size
+def _buffer(groups):
+    """The size of a thread's block buffer: the largest group's inputs and outputs (with
+    its Jacobian values) over BLOCK lanes."""
+    return BLOCK * max(g.gather.shape[0] + g.n_out + g.n_val for g in groups)
 
 
 @dataclass
@@ -536,15 +556,18 @@ def program(model, jacobian_program, name):
             # every input read per lane: hoisted out of the loop, what depends only on
             # uniform inputs would be computed by scalar maths, which rounds differently
             # from the vector maths the kernels of the MX path use for it
-            decl, lines = kernels.body(fg.f, fg.lanes)
+            decl, lines = kernels.body(fg.f, BLOCK)
+            inputs = _BUFFERED
+            if kind == "res":  # the residual's inputs read from W in the loop (DIRECT)
+                inputs = _DIRECT
+                lines = [_direct(ln, fg.lanes) for ln in lines]
             kname = f"{name}_k{gi}_{kind}"
             parts.append(_KERNEL.format(name=kname, decl=decl, lanes=kernels.LANES,
-                                        stmts="\n      ".join(lines)))
-            decls.append(f"void {kname}(const casadi_real* restrict, casadi_real* restrict, "
-                         "casadi_int, casadi_int);\n")
+                                        inputs=inputs, stmts="\n      ".join(lines)))
+            decls.append(f"void {kname}({inputs}, casadi_real* restrict y, casadi_int n);\n")
         files[f"{name}_k{gi}.c"] = "".join(parts)
 
-    out = [_HEAD.replace("LTDP_", f"{name}_"), "".join(decls)]
+    out = [_HEAD.replace("{block}", str(BLOCK)), "".join(decls)]
     arr, ca_ = kernels.c_array, kernels.c_const
     out += [arr("casadi_real", "LTDP_nom", nom, ca_),
             arr("casadi_real", "LTDP_inv", 1.0 / nom, ca_),
@@ -566,15 +589,15 @@ def program(model, jacobian_program, name):
                "LTDP_scale1, LTDP_scale2, LTDP_scale3};\n")
     work, tables = {}, {}
     for kind, groups in funcs.items():
-        offsets, size = _buffers(groups, levels)
+        size = _buffer(groups)
         rows = []
         for g in groups:
             kname = f"{name}_k{g.index}_{kind}"
             if kind == "jac" and g.f is funcs["res"][g.index].f:
                 kname = f"{name}_k{g.index}_res"
-            ib, ob = offsets[g.index]
-            rows.append(f"  {{{kname}, {g.n}, {g.lanes}, {g.gather.shape[0]}, {g.n_out}, "
-                        f"{g.n_val}, {g.base}, {g.a_offset}, {ib}, {ob}, LTDP_G{g.index}}}")
+            pair = f"0, {kname}" if kname.endswith("_res") else f"{kname}, 0"
+            rows.append(f"  {{{pair}, {g.n}, {g.lanes}, {g.gather.shape[0]}, {g.n_out}, "
+                        f"{g.n_val}, {g.base}, {g.a_offset}, LTDP_G{g.index}}}")
         out.append(f"static const LTDP_group_t LTDP_g{kind}[{len(rows)}] = {{\n"
                    + ",\n".join(rows) + "\n};\n")
         chain = None
@@ -589,7 +612,7 @@ def program(model, jacobian_program, name):
         tables[kind] = len(ph)
         n_values = jp.n_values if kind == "jac" else 0
         n_buffer = jp.n_buffer if kind == "jac" else 0
-        work[kind] = (gd.n_work, size, max(n_values, 1) if kind == "jac" else 0, n_buffer)
+        work[kind] = (gd.n_work, 2 * size, max(n_values, 1) if kind == "jac" else 0, n_buffer)
     out.append(_POOL)
 
     def job(kind):
@@ -597,7 +620,7 @@ def program(model, jacobian_program, name):
         a = f"w + {W + size}" if kind == "jac" else "0"
         b = f"w + {W + size + n_a}" if kind == "jac" else "0"
         return (f"  LTDP_job job = {{LTDP_g{kind}, LTDP_t{kind}, LTDP_e{kind}, "
-                f"{tables[kind]}, w, w + {W}, {a}, {b}, res}};\n"
+                f"{tables[kind]}, w, {{w + {W}, w + {W + size // 2}}}, {a}, {b}, res}};\n"
                 "  for (i = 0; i < LTDP_MAX_PHASES; ++i) {\n"
                 "    atomic_init(&job.next[i], 0);\n    atomic_init(&job.done[i], 0);\n  }\n")
 
