@@ -16,6 +16,8 @@ fused program; fused on 1 thread; fused on 2 threads):
   threads, and wall);
 * whether the three runs' states are identical (they must be: the same operations).
 
+``--calls``: only the calls alone, the three paths interleaved round after round (the
+steadiest comparison on a shared machine), into ``--out``_calls.txt and .json.
 ``--big``: once also the 848-vehicle integration (benchmarks/bench_build.py's train) on
 the MX path and fused on 2 threads.  The machine's load average is printed beside each
 measurement: the machine is shared (2 cores, other sessions), two threads gain less under
@@ -163,6 +165,56 @@ def big():
     return out
 
 
+def calls(name, wagons, rounds=3):
+    """daeF and jacF alone on the three paths, interleaved round after round in this
+    process (the steadiest comparison on a shared machine: each round's three paths see
+    about the same load), at the model's start."""
+    kind, brake = CASES[name]
+    model = ltd.compile(build(kind, brake, wagons))
+    fs = {p: library.grouped_library_functions(model, **cg) for p, cg, _ in PATHS}
+    xs = model.state_start / model.state_nominal
+    args = [np.array([1.0]), xs, np.zeros(model.nz), model.parameter_vector(), np.zeros(0)]
+    rows = []
+    for k in range(rounds):
+        for pname, _, threads in PATHS:
+            library.set_threads(threads)
+            daeF, jacF = fs[pname]
+            (dc, dw), (jc, jw) = timed_call(daeF, args, 200), timed_call(jacF, args, 50)
+            rows.append({"round": k, "path": pname, "daeF_cpu_us": dc, "daeF_wall_us": dw,
+                         "jacF_cpu_us": jc, "jacF_wall_us": jw, "load": load()})
+            say(f"  {name} round {k} {pname:17s} daeF CPU {dc:.0f} / wall {dw:.0f} us, jacF "
+                f"CPU {jc:.0f} / wall {jw:.0f} us ({load()})")
+    library.set_threads(None)
+    med = {p: {q: float(np.median([r[q] for r in rows if r["path"] == p]))
+               for q in ("daeF_cpu_us", "daeF_wall_us", "jacF_cpu_us", "jacF_wall_us")}
+           for p, _, _ in PATHS}
+    base = med[PATHS[0][0]]
+    for p, _, _ in PATHS[1:]:
+        say(f"  {name} {p} / MX path (medians): daeF CPU "
+            f"{med[p]['daeF_cpu_us'] / base['daeF_cpu_us']:.2f}, wall "
+            f"{med[p]['daeF_wall_us'] / base['daeF_wall_us']:.2f}; jacF CPU "
+            f"{med[p]['jacF_cpu_us'] / base['jacF_cpu_us']:.2f}, wall "
+            f"{med[p]['jacF_wall_us'] / base['jacF_wall_us']:.2f}")
+    return {"case": name, "rounds": rows, "medians": med}
+
+
+def markdown(runs):
+    """The table of docs/architecture.md (section 4, "The fused program, measured") from the
+    results' runs."""
+    out = ["| case | path | steps | CPU (s) | wall (s) | residual in the run (us CPU) | "
+           "Jacobian in the run (us CPU) | daeF alone (us CPU / wall) | jacF alone (us CPU / "
+           "wall) | load before / after |", "|" + "---|" * 10]
+    for run in runs:
+        for name, r in run["paths"].items():
+            alone = [f"{r[k + '_cpu_us']:.0f} / {r[k + '_wall_us']:.0f}"
+                     if k + "_cpu_us" in r else "-" for k in ("daeF_alone", "jacF_alone")]
+            out.append(f"| {run['case']} | {name} | {r['steps']:,} | {r['cpu_s']:.2f} | "
+                       f"{r['wall_s']:.2f} | {r['residual_cpu_us']:.0f} | "
+                       f"{r['jacobian_cpu_us']:.0f} | {alone[0]} | {alone[1]} | "
+                       f"{r['load_before'].split()[1]} / {r['load_after'].split()[1]} |")
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", default=",".join(CASES))
@@ -170,7 +222,21 @@ def main():
     ap.add_argument("--at", type=float, default=10.0)
     ap.add_argument("--big", action="store_true")
     ap.add_argument("--out", default="benchmarks/results/bench_fused")
+    ap.add_argument("--calls", action="store_true", help="only daeF and jacF alone, the "
+                    "paths interleaved (writes OUT_calls.txt and .json)")
+    ap.add_argument("--markdown", metavar="JSON", help="print the docs' table of a results "
+                    "file and exit")
     a = ap.parse_args()
+    if a.markdown:
+        print(markdown(json.loads(Path(a.markdown).read_text())["runs"]))
+        return
+    if a.calls:
+        say(f"bench_fused --calls ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+            f"{os.cpu_count()} cores, shared; {load()} at the start)")
+        out = [calls(c, a.wagons) for c in a.cases.split(",")]
+        Path(a.out + "_calls.txt").write_text("\n".join(lines) + "\n")
+        Path(a.out + "_calls.json").write_text(json.dumps({"cases": out}, indent=1) + "\n")
+        return
     say(f"bench_fused ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
         f"{os.cpu_count()} cores, shared; {load()} at the start)")
     runs = [case(c, a.wagons, a.at) for c in a.cases.split(",")]

@@ -3,36 +3,39 @@ run on the calling thread and one worker thread.
 
 The grouped library's ``daeF`` and ``jacF`` were MX graphs (gathers ``W[gather]``,
 reshapes, transposes, vertcats around the kernel calls) that CasADi's code generator
-wrote as C: about a third of a residual call.  Here one C function does what that graph
-did, operation for operation, so the values are the same to the last bit:
+wrote as C.  Here one C function does what that graph did, operation for operation, so
+the values are the same to the last bit:
 
 * the work vector ``W = [x * nom; z; p; t; constants; group outputs ...]``;
-* level after level, each group gathers its inputs from ``W`` by an index array into its
-  transposed input buffer (the padded lanes copies of the last instance, as
-  ``GroupedDAE.expressions`` pads them), runs its kernel's loop (the template's
-  instructions, :func:`ltdmodel.codegen.kernels.body`) and stores its outputs at
+* level after level, each group runs its kernel's loop (the template's instructions,
+  :func:`ltdmodel.codegen.kernels.body`) over its lanes, :data:`BLOCK` lanes at a time
+  (the padded lanes copies of the last instance, as ``GroupedDAE.expressions`` pads
+  them), its inputs read from ``W`` through its index array, and stores its outputs at
   ``W[g.base + c * n_out + r]``;
 * ``ode = W[ode_index] * inv`` (``inv = 1.0 / nom`` in double) and ``alg = W[alg_index]``.
 
 The Jacobian function does the same with the "valjac" kernels (outputs and template
 Jacobian values from one loop) and then the chain program of
-:func:`ltdmodel.codegen.kernels.chain_source`.
+:func:`ltdmodel.codegen.kernels.chain_source`.  The residual kernels read ``W`` through
+the index array inside their loop; the Jacobian kernels (ten times fewer calls, the
+largest code) from a block buffer gathered before the loop, which gcc compiles several
+times faster.
 
-**Threads.**  Each level's work is split between the calling thread and one persistent
-worker thread by a static schedule (:func:`schedule`): a large group's lanes in two
-ranges split at a multiple of :data:`ltdmodel.codegen.kernels.LANES` (so every instance
-goes through the same vector code as with one thread: bit-identical), small groups whole
-to the less loaded thread, the chain program's rows of a level in two ranges of about
-equal non-zeros; a barrier ends each level.  The worker spins for a while
-(``THREAD_SPIN_US``) when it waits and then blocks on a condition variable.  It is started
-at the first two-thread call; a forked child (``getpid()`` differs from the one recorded
-when the worker started) starts its own, and a call that finds the worker busy (another
-thread of the process in the same library) runs on its own thread alone.  The number of
-threads is set at run time by ``NAME_set_threads`` (``ltdmodel.codegen.library`` calls it
-with ``LTDMODEL_THREADS``): not part of the library or its cache key.
+**Threads.**  The work is cut into phases (:func:`phases`: the levels of the kernels, for
+the Jacobian also the levels of the chain program's rows and the final copies), each phase
+into tasks (lanes at multiples of :data:`ltdmodel.codegen.kernels.LANES`, so every
+instance goes through the same vector code whichever thread runs it: bit-identical).  The
+calling thread and one persistent worker thread claim a phase's tasks by an atomic
+counter, and a phase ends when all are done: a late worker (no free core) costs its
+wake-up, not a wait.  A waiting thread spins (``THREAD_SPIN_US``, yielding its core every
+64 spins) and then blocks on a condition variable.  The worker is started at the first
+two-thread call; a forked child (``getpid()`` differs from the one recorded when the
+worker started) starts its own, and a call that finds the worker in use (another thread
+of the process in the same library) runs alone.  The number of threads is set at run time
+by ``NAME_set_threads`` (``ltdmodel.codegen.library`` calls it with ``LTDMODEL_THREADS``):
+not part of the library or its cache key.
 
-The kernels' loops are written one C file per template, so gcc compiles them in
-parallel (:func:`sources`).
+The kernels are written one C file per template, so gcc compiles them in parallel.
 """
 
 import re
@@ -86,7 +89,7 @@ def _groups(model, program, jacobian):
     out, a_offset = [], 0
     for gi, g in enumerate(model.grouped.groups):
         if not g.n_in:
-            raise NotFused(f"{g.name}: a template without inputs")
+            continue  # constant outputs: written by the fill (constant_groups)
         var = program.var.get(gi, ()) if jacobian else ()
         f = g.value_and_jacobian(var) if var else g.template
         lanes = kernels.lanes(g.n)
@@ -101,6 +104,23 @@ def _groups(model, program, jacobian):
                               uniform, g.level, float(f.n_instructions() * lanes)))
         a_offset += n_val * g.n
     return out
+
+
+def constant_groups(model):
+    """(W position, value) of the outputs of the groups whose template has no inputs (a
+    device with nothing to act on, such as a tail vent valve of a service run): their
+    values, computed once here by CasADi as the MX path's graph computes them, are written
+    into W with the constants."""
+    pos, val = [], []
+    for g in model.grouped.groups:
+        if g.n_in:
+            continue
+        out = np.asarray(g.template(ca.DM.zeros(g.template.size1_in(0), 1)), dtype=float)
+        out = out.ravel(order="F")
+        for c in range(g.n):
+            pos.extend(range(g.base + c * g.n_out, g.base + (c + 1) * g.n_out))
+            val.extend(out)
+    return np.asarray(pos, dtype=int), np.asarray(val, dtype=float)
 
 
 def _chunks(lo, hi, n, step=1):
@@ -123,13 +143,16 @@ def phases(groups, levels, chain=None):
     threads share a phase evenly, and one thread alone does all when the other is late."""
     out = []
     for lv in levels:
-        members = [g for g in groups if g.level == lv]
-        total = sum(g.cost for g in members) or 1.0
+        # (a: the group's row in the table of groups, which has no constant groups)
+        members = [(row, g) for row, g in enumerate(groups) if g.level == lv]
+        if not members:
+            continue  # a level of constant groups only
+        total = sum(g.cost for _, g in members) or 1.0
         tasks = []
-        for g in members:
+        for row, g in members:
             n = round(TASKS_PER_PHASE * g.cost / total)
             for a, b in _chunks(0, g.lanes, n, kernels.LANES):
-                tasks.append((g.cost * (b - a) / g.lanes, (GROUP, g.index, a, b)))
+                tasks.append((g.cost * (b - a) / g.lanes, (GROUP, row, a, b)))
         out.append([t for _, t in sorted(tasks, key=lambda t: -t[0])])
     if chain is not None:
         ptr, bounds, sizes = chain
@@ -211,7 +234,7 @@ typedef struct {
   pid_t pid;                     /* the process the worker runs in (0: none) */
 } LTDP_pool_t;
 static LTDP_pool_t LTDP_pool;
-static pid_t LTDP_pool_pid_init = 0;  /* the process whose pool is initialised */
+static atomic_long LTDP_pool_pid;
 static int LTDP_threads = 1;
 static long LTDP_spin_ns = 50000;
 
@@ -297,16 +320,23 @@ static void* LTDP_worker(void* unused) {
   return 0;
 }
 
-/* a fresh pool in this process: after a fork the parent's worker does not exist here and
-   its locks may be in any state */
+/* a fresh pool in this process, once: after a fork the parent's worker does not exist
+   here and its locks may be in any state (LTDP_pool_pid: the process whose pool is
+   initialised, minus it while a thread initialises it) */
 static void LTDP_pool_init(void) {
-  memset(&LTDP_pool, 0, sizeof(LTDP_pool));
-  pthread_mutex_init(&LTDP_pool.mutex, 0);
-  pthread_cond_init(&LTDP_pool.on_go.cond, 0);
-  pthread_cond_init(&LTDP_pool.on_released.cond, 0);
-  pthread_cond_init(&LTDP_pool.on_done.cond, 0);
-  pthread_mutex_init(&LTDP_pool.busy, 0);
-  LTDP_pool_pid_init = getpid();
+  long me = (long)getpid(), cur = atomic_load(&LTDP_pool_pid);
+  if (cur == me) return;
+  if (cur != -me && atomic_compare_exchange_strong(&LTDP_pool_pid, &cur, -me)) {
+    memset(&LTDP_pool, 0, sizeof(LTDP_pool));
+    pthread_mutex_init(&LTDP_pool.mutex, 0);
+    pthread_cond_init(&LTDP_pool.on_go.cond, 0);
+    pthread_cond_init(&LTDP_pool.on_released.cond, 0);
+    pthread_cond_init(&LTDP_pool.on_done.cond, 0);
+    pthread_mutex_init(&LTDP_pool.busy, 0);
+    atomic_store(&LTDP_pool_pid, me);
+    return;
+  }
+  while (atomic_load(&LTDP_pool_pid) != me) LTDP_relax();  /* another thread initialises */
 }
 
 /* start the worker if this process has none; 0 if it cannot run */
@@ -337,7 +367,7 @@ static void LTDP_dispatch(LTDP_job* job) {
   intptr_t mine = (intptr_t)job;
   long released;
   if (LTDP_threads < 2) { LTDP_run(job, 0); return; }
-  if (LTDP_pool_pid_init != getpid()) LTDP_pool_init();
+  LTDP_pool_init();
   if (pthread_mutex_trylock(&LTDP_pool.busy) != 0) { LTDP_run(job, 0); return; }
   if (!LTDP_start()) { pthread_mutex_unlock(&LTDP_pool.busy); LTDP_run(job, 0); return; }
   released = atomic_load(&LTDP_pool.released);
@@ -408,6 +438,7 @@ static void LTDP_fill(const casadi_real** arg, casadi_real* W) {
   for (i = 0; i < LTDP_np; ++i) W[LTDP_nx + LTDP_nz + i] = arg[3] ? arg[3][i] : 0;
   W[LTDP_nx + LTDP_nz + LTDP_np] = arg[0] ? arg[0][0] : 0;
   for (i = 0; i < LTDP_nconst; ++i) W[LTDP_nx + LTDP_nz + LTDP_np + 1 + i] = LTDP_constants[i];
+  for (i = 0; i < LTDP_ncgroup; ++i) W[LTDP_cpos[i]] = LTDP_cval[i];
 }
 """
 
@@ -547,11 +578,11 @@ def program(model, jacobian_program, name):
     levels = sorted({g.level for g in gd.groups})
     funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
     files, decls = {}, []
-    for gi in range(len(gd.groups)):
+    for fr, fj in zip(funcs["res"], funcs["jac"]):
+        gi = fr.index
         parts = [kernels.PRELUDE, kernels.declarations()]
-        for kind in ("res", "jac"):
-            fg = funcs[kind][gi]
-            if kind == "jac" and fg.f is funcs["res"][gi].f:
+        for kind, fg in (("res", fr), ("jac", fj)):
+            if kind == "jac" and fg.f is fr.f:
                 continue  # no derivative: the residual's kernel
             # every input read per lane: hoisted out of the loop, what depends only on
             # uniform inputs would be computed by scalar maths, which rounds differently
@@ -575,8 +606,12 @@ def program(model, jacobian_program, name):
             arr("int", "LTDP_ode", gd.ode_index), arr("int", "LTDP_alg", gd.alg_index),
             f"#define LTDP_nx {nx}\n#define LTDP_nz {nz}\n#define LTDP_np {np_}\n"
             f"#define LTDP_nconst {gd.constants.size}\n"]
-    for gi, g in enumerate(funcs["res"]):
-        out.append(arr("int", f"LTDP_G{gi}", g.gather.ravel(order="C")))
+    cpos, cval = constant_groups(model)
+    out += [arr("int", "LTDP_cpos", cpos if cpos.size else np.zeros(1, dtype=int)),
+            arr("casadi_real", "LTDP_cval", cval if cval.size else np.zeros(1), ca_),
+            f"#define LTDP_ncgroup {cpos.size}\n"]
+    for g in funcs["res"]:
+        out.append(arr("int", f"LTDP_G{g.index}", g.gather.ravel(order="C")))
     # the chain program (kernels.chain_source's, its rows by level)
     out += [arr("casadi_real", "LTDP_bstart", jp.start, ca_), arr("int", "LTDP_ptr", jp.ptr),
             arr("int", "LTDP_ia", jp.ia), arr("int", "LTDP_ib", jp.ib),
@@ -588,12 +623,13 @@ def program(model, jacobian_program, name):
                "LTDP_take3};\nstatic const casadi_real* LTDP_scale[4] = {LTDP_scale0, "
                "LTDP_scale1, LTDP_scale2, LTDP_scale3};\n")
     work, tables = {}, {}
+    res_f = {g.index: g.f for g in funcs["res"]}
     for kind, groups in funcs.items():
         size = _buffer(groups)
         rows = []
         for g in groups:
             kname = f"{name}_k{g.index}_{kind}"
-            if kind == "jac" and g.f is funcs["res"][g.index].f:
+            if kind == "jac" and g.f is res_f[g.index]:
                 kname = f"{name}_k{g.index}_res"
             pair = f"0, {kname}" if kname.endswith("_res") else f"{kname}, 0"
             rows.append(f"  {{{pair}, {g.n}, {g.lanes}, {g.gather.shape[0]}, {g.n_out}, "

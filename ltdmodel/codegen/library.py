@@ -12,6 +12,11 @@ seconds at ``-O2`` with
 shared notes casadi-idas.md).  ``-ffast-math`` is never used: linked in one step with
 ``-shared`` it turns on flush-to-zero for the whole process.
 
+With the vectorised kernels (the default), ``daeF`` and ``jacF`` are thin MX wrappers of
+the fused program (:mod:`ltdmodel.codegen.fused`: the whole residual and Jacobian in one C
+function each, on one or two threads, :func:`set_threads`), unless a template has no
+kernel; ``fused=False`` (or a sensitivity library) keeps the MX graph of the kernels.
+
 The flat layout (:func:`dae_function`, ``codegen={"layout": "flat"}``, kept for
 comparison) generates the flattened SX of :meth:`Model.dae`.  Both rely on this:
 

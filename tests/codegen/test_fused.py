@@ -36,6 +36,13 @@ def lookup_pneumatic():
                  gear="lookup", track=ROUTE, brake_commands=[BrakeCommand(0.5, "emergency")])
 
 
+def wedge_pneumatic_service():
+    """Wedge gears, the pneumatic brake in a service application: the tail's vent valve
+    has nothing to act on (its template has no inputs, its outputs are constants)."""
+    return Train("t", ["HXD1", "C80", "C80", "C80", "TAIL"], brake="pneumatic", v0=10.0,
+                 brake_commands=[BrakeCommand(0.5, "service", reduction=100e3)])
+
+
 def maxwell_chain(n=4):
     """Masses, spring-dampers and a Maxwell element, whose inner node is an algebraic
     unknown (nz > 0: the alg output and the z blocks of the Jacobian)."""
@@ -88,9 +95,10 @@ def two_threads():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("build", [wedge_calibrated, lookup_pneumatic, maxwell_chain],
+@pytest.mark.parametrize("build", [wedge_calibrated, lookup_pneumatic, wedge_pneumatic_service,
+                                   maxwell_chain],
                          ids=["wedge-calibrated-route", "lookup-pneumatic-route",
-                              "maxwell-algebraic"])
+                              "wedge-pneumatic-service", "maxwell-algebraic"])
 def test_the_fused_library_is_the_mx_path_bit_for_bit(build, codegen_cache, two_threads):
     model = ltd.compile(build())
     old = library.grouped_library_functions(model, fused=False)
@@ -201,3 +209,14 @@ def test_the_number_of_threads_is_a_setting(monkeypatch):
     assert config.threads() == 1
     monkeypatch.setattr(config.os, "sched_getaffinity", lambda pid: {0, 1, 2})
     assert config.threads() == 2
+
+
+def test_a_group_without_inputs_is_filled_with_its_constant_outputs():
+    """A service run's tail vent valve has no inputs: the fused program writes its outputs
+    (CasADi's values of its constant template) into W instead of keeping the MX path."""
+    model = ltd.compile(wedge_pneumatic_service())
+    empty = [g for g in model.grouped.groups if not g.n_in]
+    assert empty, "the service train's tail vent valve should have no inputs"
+    pos, val = fused.constant_groups(model)
+    assert pos.size == sum(g.n * g.n_out for g in empty)
+    assert np.all(np.isfinite(val))
