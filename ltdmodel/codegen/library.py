@@ -12,6 +12,11 @@ seconds at ``-O2`` with
 shared notes casadi-idas.md).  ``-ffast-math`` is never used: linked in one step with
 ``-shared`` it turns on flush-to-zero for the whole process.
 
+With the vectorised kernels (the default), ``daeF`` and ``jacF`` are thin MX wrappers of
+the fused program (:mod:`ltdmodel.codegen.fused`: the whole residual and Jacobian in one C
+function each, on one or two threads, :func:`set_threads`), unless a template has no
+kernel; ``fused=False`` (or a sensitivity library) keeps the MX graph of the kernels.
+
 The flat layout (:func:`dae_function`, ``codegen={"layout": "flat"}``, kept for
 comparison) generates the flattened SX of :meth:`Model.dae`.  Both rely on this:
 
@@ -50,10 +55,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ltdmodel import config
 from ltdmodel.config import CHUNK, FLAGS, GROUPED_FLAGS, SENSITIVITY_FLAGS, cache_dir
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 12
+LAYOUT = 13
 #: version of the sensitivity libraries' layout, part of their cache key
 SENSITIVITY_LAYOUT = 8
 
@@ -260,16 +266,26 @@ def _grouped_functions(model, kernel=None, chain=None):
     return dae, daeF, jacF
 
 
-def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None):
+def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=False):
     """The grouped functions with every template it can write evaluated by a vectorised
     kernel (:mod:`ltdmodel.codegen.kernels`), the kernels compiled into an object file of
     ``tmp``: returns (Functions, [object file], link libraries).  ``derivatives``: "fwd1"
     or "adj1", the residual's kernels also with that directional derivative (for
-    sensitivities, :func:`ltdmodel.codegen.kernels.derivative_kernels`)."""
+    sensitivities, :func:`ltdmodel.codegen.kernels.derivative_kernels`).  ``fused``: daeF
+    and jacF as thin wrappers of the fused program (:mod:`ltdmodel.codegen.fused`) when
+    every template has a kernel."""
     from ltdmodel.codegen import kernels
 
     vec_flags, libs = kernels.vector_flags(compiler)
     program = _program(model)
+    if fused and not derivatives:
+        from ltdmodel.codegen import fused as fusedmod
+
+        try:
+            return _fused_functions(model, key, compiler, (*flags, *vec_flags), libs, tmp,
+                                    fusedmod.program(model, program, f"ltd{key}"))
+        except fusedmod.NotFused:
+            pass  # a template without a kernel: the MX graph of the kernels below
     # what the kernels evaluate: every template in daeF; in jacF the templates with a
     # derivative as outputs and Jacobian values together (GroupedDAE.expressions)
     found = {}  # (group name, kind) -> (f, lanes, C name, uniform inputs)
@@ -287,25 +303,66 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None):
             uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
             found[(g.name, kind)] = (f, kernels.lanes(g.n), f"ltd{key}_{g.name}_{kind}",
                                      uniform)
-    src = Path(tmp) / "kernels.c"
     chain_name = f"ltd{key}_chain"
     with_derivatives = {v[2] for (_, kind), v in found.items() if kind == "res"}
-    src.write_text(kernels.source(list(found.values()), with_derivatives,
-                                  (derivatives,) if derivatives else ())
-                   + kernels.chain_source(program, chain_name))
-    obj, so = Path(tmp) / "kernels.o", Path(tmp) / "kernels.so"
+    # one C file per template (its kernels) and one of the chain program, compiled in
+    # parallel: as one file, gcc took ~3/4 of a cold build's C phase (the same code and
+    # flags either way)
+    texts = {}
+    for (group, _), item in found.items():
+        texts.setdefault(group, []).append(item)
+    sources = []
+    for i, items in enumerate(list(texts.values()) + [None]):
+        src = Path(tmp) / f"kernels_{i}.c"
+        src.write_text(kernels.source(items, with_derivatives,
+                                      (derivatives,) if derivatives else ())
+                       if items is not None else
+                       kernels.PRELUDE + kernels.chain_source(program, chain_name))
+        sources.append(str(src))
+    so = Path(tmp) / "kernels.so"
     tk = time.perf_counter()
-    for cmd in ([compiler, *flags, *vec_flags, "-fPIC", "-c", str(src), "-o", str(obj)],
-                [compiler, "-shared", str(obj), "-o", str(so), *libs]):
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise CompileFailed(_failure(compiler, proc))
+    objects = _compile_parallel(compiler, (*flags, *vec_flags), sources)
+    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise CompileFailed(_failure(compiler, proc))
     stats["kernel_compile_time"] += time.perf_counter() - tk  # of compile_time (benchmarks)
     ext = {k: ca.external(name, str(so)) for k, (_, _, name, _) in found.items()}
     chain = ca.external(chain_name, str(so))
     fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)),
                             chain=lambda values: chain(values))
-    return fs, [str(obj)], libs
+    return fs, objects, libs
+
+
+def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
+    """dae, daeF and jacF calling the fused program ``fp`` (a
+    :class:`ltdmodel.codegen.fused.Program`), its C files compiled in parallel into
+    objects of ``tmp``: returns (Functions, objects, link libraries)."""
+    sources = []
+    for fname, text in fp.files.items():
+        path = Path(tmp) / fname
+        path.write_text(text)
+        sources.append(str(path))
+    libs = (*libs, "-lpthread", "-ldl")
+    tk = time.perf_counter()
+    objects = _compile_parallel(compiler, flags, sources)
+    so = Path(tmp) / "fused.so"
+    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise CompileFailed(_failure(compiler, proc))
+    stats["kernel_compile_time"] += time.perf_counter() - tk
+    res, jac = ca.external(fp.residual, str(so)), ca.external(fp.jacobian, str(so))
+    t, x, z, p, u = (ca.MX.sym(n, s) for n, s in
+                     zip(_IN, (1, model.nx, model.nz, model.np, 0)))
+    daeF = ca.Function("daeF", [t, x, z, p, u], res(t, x, z, p), _IN, ["ode", "alg"])
+    jacF = ca.Function("jacF", [t, x, z, p, u], jac(t, x, z, p), _IN,
+                       [s.replace(":", "_") for s in _JAC])
+    o = [ca.MX.sym(n, daeF.sparsity_in(k)) for k, n in enumerate(_IN)]
+    ode, alg = daeF(*o)
+    dae = ca.Function("dae", o, [ode, alg, ca.MX(0, 1), ca.MX(0, 1)], ca.dyn_in(),
+                      ca.dyn_out())
+    return (dae, daeF, jacF), objects, list(libs)
 
 
 def _program(model):
@@ -316,21 +373,26 @@ def _program(model):
 
 
 def grouped_dae_function(model, *, compiler="gcc", flags=GROUPED_FLAGS, directory=None,
-                         kernels=True):
+                         kernels=True, fused=True):
     """The compiled grouped DAE of ``model`` for ``casadi.integrator``, cached on disk
     (:func:`grouped_key`).  ``kernels``: evaluate the templates with the vectorised loops
-    of :mod:`ltdmodel.codegen.kernels` (False: CasADi's ``map``).  Returns (Function or None,
-    reason)."""
+    of :mod:`ltdmodel.codegen.kernels` (False: CasADi's ``map``); ``fused``: daeF and
+    jacF as the fused program of :mod:`ltdmodel.codegen.fused` (False: the MX graph of
+    the kernels).  Returns (Function or None, reason)."""
     if not compiler_available(compiler):
         stats["failures"] += 1
         return None, f"no C compiler '{compiler}' found"
-    key = grouped_key(model, compiler, flags, kernels)
+    key = grouped_key(model, compiler, flags, kernels, fused)
     if kernels:
         from ltdmodel.codegen.kernels import describe
 
-        f, why = _build(key, lambda tmp: _kernel_functions(model, key, compiler, flags, tmp),
+        f, why = _build(key, lambda tmp: _kernel_functions(model, key, compiler, flags, tmp,
+                                                           fused=fused),
                         compiler, flags, directory)
-        return f, (why + "; " + describe(compiler) if f is not None else why)
+        if f is None:
+            return f, why
+        fused = configure_threads(library_path(key, directory), key)
+        return f, why + "; " + describe(compiler) + ("; fused program" if fused else "")
     return _build(key, lambda tmp: (_grouped_functions(model), [], ["-lm"]), compiler, flags,
                   directory)
 
@@ -397,12 +459,13 @@ def sensitivity_dae_function(model, quad, pnom, n_extra, method, *, compiler="gc
     return f, (why + "; " + describe(compiler) if f is not None else why)
 
 
-def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
+def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True, fused=True):
     """The cache key of the grouped library of ``model`` (cached on the model): a hash of
     the serialised flat residual (whose numerics the grouped kernels reproduce), the
     states' nominal values, the layout version, the compiler, its flags and CasADi's
-    version.  It needs no grouping, so a cached library is found without running the
-    group-by-type pass at all."""
+    version (and, for the MX path of the kernels, ``fused`` False).  It needs no
+    grouping, so a cached library is found without running the group-by-type pass at
+    all.  The number of threads is not in it (:func:`set_threads`)."""
     def key():
         h = hashlib.sha256()
         h.update(model.residual_function().serialize().encode())
@@ -411,9 +474,15 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
             from ltdmodel.codegen.kernels import vector_flags
             h.update(repr(("kernels", vector_flags(compiler))).encode())
         h.update(repr(("grouped", LAYOUT, compiler, tuple(flags), ca.__version__)).encode())
+        if kernels and not fused:
+            h.update(b"mx path")
+        elif kernels:
+            from ltdmodel.codegen.fused import source_version
+            h.update(source_version().encode())
         return h.hexdigest()[:24]
 
-    return model.function(("codegen-key", compiler, tuple(flags), kernels), key)
+    return model.function(("codegen-key", compiler, tuple(flags), kernels)
+                          + (() if fused or not kernels else ("mx",)), key)
 
 
 def restore_key(model, key, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
@@ -428,17 +497,56 @@ def library_path(key, directory=None):
 
 
 def grouped_library_functions(model, compiler="gcc", flags=GROUPED_FLAGS, directory=None,
-                              kernels=True):
+                              kernels=True, fused=True):
     """``(daeF, jacF)`` of the compiled grouped library of ``model`` (built if needed), the
     scaled residual and its Jacobian blocks as external Functions (for benchmarks and for
     other solvers, such as scipy's, on the same kernels)."""
     f, why = grouped_dae_function(model, compiler=compiler, flags=flags, directory=directory,
-                                  kernels=kernels)
+                                  kernels=kernels, fused=fused)
     if f is None:
         raise RuntimeError(f"no compiled library for model '{model.name}': {why}")
     directory = Path(directory) if directory else cache_dir()
-    lib = str(directory / f"ltd_{grouped_key(model, compiler, flags, kernels)}.so")
+    lib = str(directory / f"ltd_{grouped_key(model, compiler, flags, kernels, fused)}.so")
     return ca.external("daeF", lib), ca.external("jacF", lib)
+
+
+#: the fused libraries loaded in this process: path -> their thread setter (ctypes)
+_FUSED = {}
+#: the number of threads set by :func:`set_threads` (None: ``config.threads()``)
+_THREADS = [None]
+
+
+def threads():
+    """The number of threads the fused libraries run on: :func:`set_threads`'s, else
+    ``LTDMODEL_THREADS`` (:func:`ltdmodel.config.threads`)."""
+    return _THREADS[0] if _THREADS[0] is not None else config.threads()
+
+
+def set_threads(n):
+    """Run the fused residual and Jacobian of every library of this process on ``n``
+    threads (1 or 2; None: back to ``LTDMODEL_THREADS``), from the next call on."""
+    _THREADS[0] = None if n is None else max(1, int(n))
+    for setter in _FUSED.values():
+        setter(min(threads(), 2), config.THREAD_SPIN_US)
+
+
+def configure_threads(lib, key):
+    """Give the fused library ``lib`` (of cache key ``key``) the number of threads of
+    :func:`threads`; returns it, or 0 if ``lib`` has no fused program."""
+    import ctypes
+
+    lib = str(lib)
+    if lib not in _FUSED:
+        try:
+            setter = getattr(ctypes.CDLL(lib), f"ltd{key}_set_threads")
+        except (OSError, AttributeError):
+            return 0
+        setter.argtypes = [ctypes.c_int, ctypes.c_int]
+        setter.restype = None
+        _FUSED[lib] = setter  # the handle keeps the library loaded
+    n = min(threads(), 2)
+    _FUSED[lib](n, config.THREAD_SPIN_US)
+    return n
 
 
 def model_dae_function(model, **kw):
