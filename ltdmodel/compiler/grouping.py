@@ -14,8 +14,9 @@ among themselves only, as a function of the symbols it reads (its inputs: states
 unknowns, parameters, ``t`` and the definitions of other units).  Units that read each
 other's definitions in a cycle are merged.  A unit's *level* is one more than the
 highest level of the units it reads, and within a level, units whose functions are the
-same up to the names of their inputs (compared by the serialised function of canonical
-input symbols, so numeric constants are compared too) share one template.
+same up to the names of their inputs and the values of their numeric constants share one
+template (compared by CasADi's print of their algorithm, constants left out: see
+:class:`_Structures`); the constants that differ between its instances become inputs.
 
 Evaluation keeps one work vector ``W = [x; z; p; t; outputs of level 1; ...]``: each
 group gathers its inputs from ``W`` with one index matrix (columns: instances), calls
@@ -24,13 +25,17 @@ from ``W`` at the end.  The operations are those of the flat model, evaluated in
 same order per element, so the two residuals agree to rounding (tests/compiler/test_grouped.py).
 """
 
+import re
 from collections import defaultdict
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
+
+from ltdmodel.compiler.definitions import substitution_passes
 
 
 @dataclass
@@ -236,6 +241,9 @@ class JacobianProgram:
     row: list
     start: np.ndarray = None
     scale: list = None
+    #: the end of each level's rows of ``B`` (after ``start``): a level's rows read only
+    #: rows of the levels before it (so its rows can run in parallel)
+    level_rows: list = None
 
     @property
     def n_values(self):
@@ -256,6 +264,7 @@ def _jacobian_program(dae):
     rows = {w: ((w, w),) for w in range(nxz)}  # W position -> ((column, B index), ...)
     ptr, ia, ib = [0], [], []
     nbuf, offset, var_of = nxz, 0, {}
+    level_rows = []
     for level in dae.levels:
         new = {}
         for gi in level:
@@ -284,6 +293,7 @@ def _jacobian_program(dae):
                     new[g.base + c * g.n_out + r] = tuple(entries)
             offset += nnz * g.n
         rows.update(new)
+        level_rows.append(len(ptr) - 1)
     final = list(dae.ode_index) + list(dae.alg_index)
     blocks = {k: ([], [], [], []) for k in range(4)}  # rows, cols, B index, final row
     for i, w in enumerate(final):
@@ -304,7 +314,8 @@ def _jacobian_program(dae):
         take.append(bb[order].astype(int) if rr.size else np.array([], dtype=int))
         row.append(ss[order].astype(int) if rr.size else np.array([], dtype=int))
     return JacobianProgram(var_of, np.array(ptr), np.array(ia, dtype=int),
-                           np.array(ib, dtype=int), sparsity, take, row)
+                           np.array(ib, dtype=int), sparsity, take, row,
+                           level_rows=level_rows)
 
 
 def _signature(f):
@@ -317,6 +328,138 @@ def _signature(f):
                 for k, o in enumerate(ids))
     consts = [f.instruction_constant(k) for k, o in enumerate(ids) if o == ca.OP_CONST]
     return (f.size1_in(0), f.size1_out(0), sig), consts, ca.OP_CALL in ids
+
+
+#: a constant's line in CasADi's print of an SX algorithm ("@3 = -1.5;"): a number only
+_CONST_LINE = re.compile(r" = [^@\[\](){};\n]+;$", re.M)
+
+
+#: a number's line, as CasADi prints a constant ("@3 = -1.5;", "@4 = 1e-06;", "@5 = inf;")
+_NUMBER_LINE = re.compile(r" = -?(?:\d+(?:\.\d*)?(?:e[-+]\d+)?|inf|nan);$", re.M)
+#: the other lines of a name only: a free variable's ("@6 = veh1.v;")
+_NAME_LINE = re.compile(r" = (?!C;)[^@\[\](){};\n]+;$", re.M)
+
+
+def _body(f):
+    """The algorithm of the SX Function ``f`` as CasADi prints it (one line per
+    instruction: operation, work registers, input and output positions; made in one call
+    in C++); None if it is not one line per instruction."""
+    body = f.str(True).partition("\nAlgorithm:\n")[2]
+    return body if body.count("\n") + 1 == f.n_instructions() else None
+
+
+def _printed(f):
+    """:func:`_body` with the constants' values replaced by ``C``."""
+    body = _body(f)
+    return None if body is None else _CONST_LINE.sub(" = C;", body)
+
+
+def _printed_free(h, n_free):
+    """:func:`_body` of ``h``, whose inputs are its ``n_free`` free variables, with the
+    constants' values replaced by ``C`` and the variables' names by ``P`` (the k-th such
+    line is the k-th variable of ``h.free_sx()``: the print of ``h`` with them as its
+    input vector has ``input[0][k]`` there); None unless every variable was found by its
+    name (a name that reads as a number, or has brackets)."""
+    body = _body(h)
+    if body is None:
+        return None
+    text, n = _NAME_LINE.subn(" = P;", _NUMBER_LINE.sub(" = C;", body))
+    return text if n == n_free else None
+
+
+def _as_inputs(text):
+    """:func:`_printed_free`'s text as :func:`_printed` prints the same function with its
+    free variables as the input vector."""
+    k = iter(range(text.count(" = P;")))
+    return re.sub(r" = P;$", lambda m: f" = input[0][{next(k)}];", text, flags=re.M)
+
+
+@lru_cache(maxsize=1)
+def _unambiguous_ops():
+    """The operations whose printed line names them: every operation CasADi makes from
+    one or two operands (symbols or a constant), with the form of each line it prints
+    (registers and positions left out); an operation is unambiguous if no other one
+    printed the same form (``pow`` is both OP_POW and OP_CONSTPOW)."""
+    x, y, c = ca.SX.sym("x"), ca.SX.sym("y"), ca.SX(2.5)
+    made = []
+    ops = {getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}
+    for op in sorted(o for o in ops if isinstance(o, int)):
+        for args in ((x,), (x, y), (x, c), (c, x)):
+            try:
+                made.append(ca.SX.unary(op, x) if len(args) == 1 else ca.SX.binary(op, *args))
+            except (RuntimeError, NotImplementedError, TypeError):
+                continue
+    f = ca.Function("f", [ca.vertcat(x, y)], made)  # one print for them all
+    forms = defaultdict(set)
+    lines = f.str(True).partition("\nAlgorithm:\n")[2].split("\n")
+    for k, line in enumerate(lines[:f.n_instructions()]):
+        form = re.sub(r"@\d+|\[\d+\]", "@", _CONST_LINE.sub(" = C;", line))
+        forms[form].add(f.instruction_id(k))
+    ops = set().union(*forms.values())
+    return frozenset(o for o in ops if all(len(s) == 1 for s in forms.values() if o in s))
+
+
+class _Structures:
+    """The key of a unit's template, ``(level, number)``: one number per signature
+    (:func:`_signature`: units equal up to their constants share it), or, for units that
+    call other functions, per serialisation of the unit on canonical input symbols (a
+    call's instruction does not name the function called: such units share a template
+    only when identical).
+
+    The signature is read once per printed algorithm (:func:`_printed_free`: constants
+    and names left out); a unit printed as one read before has that signature, once the
+    operations whose print is not theirs alone (:func:`_unambiguous_ops`) are checked,
+    and its own constants (read at the constant instructions).  Read for every unit, the
+    instruction list (three SWIG calls an instruction) cost about 1 ms per brake
+    cylinder, and the canonical serialisation that found units equal about 0.6 ms; the
+    print costs about 1 us per instruction."""
+
+    def __init__(self):
+        self.printed = {}  # (level, n_in, n_out, print) -> (key, constants' k, checks)
+        self.serialised = {}  # (level, canonical serialisation) -> (key, _signature)
+        self.numbers = {}  # (level, signature) -> key
+        self.canon = ca.SX.sym("c", 64)
+
+    def _number(self, level, structure):
+        return self.numbers.setdefault((level, structure), (level, len(self.numbers)))
+
+    def key(self, level, h, inputs, out):
+        """``(key, constants, calls, f)`` of a unit: ``h`` the function of its outputs
+        ``out`` with its inputs as free variables (``inputs``, ``h.free_sx()``); ``f`` is
+        its function of the input vector, built for the first unit of each structure (the
+        template's: a structure's key is made only here), else None."""
+        text = _printed_free(h, len(inputs))
+        known = self.printed.get((level, len(inputs), h.size1_out(0), text))
+        if known is not None and all(h.instruction_id(k) == op for k, op in known[2]):
+            key, const_k, _ = known
+            return key, [h.instruction_constant(k) for k in const_k], False, None
+        f = ca.Function("u", [ca.vertcat(*inputs) if inputs else ca.SX(0, 1)], [out])
+        sig, consts, calls = _signature(f)
+        if calls:
+            return (*self._serialised(level, f), f)
+        key = self._number(level, sig)
+        if text is not None and known is None and _as_inputs(text) == _printed(f):
+            ops = [o for o, _, _ in sig[2]]
+            const_k = [k for k, o in enumerate(ops) if o == ca.OP_CONST]
+            if const_k == [k for k, line in enumerate(text.split("\n"))
+                           if line.endswith(" = C;")]:
+                sure = _unambiguous_ops()
+                checks = [(k, o) for k, o in enumerate(ops) if o not in sure]
+                self.printed[(level, len(inputs), h.size1_out(0), text)] = (
+                    key, const_k, checks)
+        return key, consts, False, f
+
+    def _serialised(self, level, f):
+        """Units with calls: keyed by their serialisation on canonical inputs."""
+        n_in = f.size1_in(0)
+        if n_in > self.canon.numel():
+            self.canon = ca.SX.sym("c", 2 * n_in)
+        c = self.canon[:n_in]
+        skey = (level, ca.Function("u", [c], [f(c)]).serialize())
+        if skey not in self.serialised:
+            self.serialised[skey] = (self._number(level, skey), _signature(f))
+        key, (_, consts, calls) = self.serialised[skey]
+        return key, consts, calls
 
 
 def _rebuild(f, lift):
@@ -347,20 +490,41 @@ def _rebuild(f, lift):
     return ca.vertcat(x, c), ca.vertcat(*out)
 
 
-def _resolve(keys, exprs, syms):
-    """Substitute the unit's own definitions into each other (their order is acyclic)."""
-    if not keys:
+def _defs_read(index, def_unit, exprs):
+    """The defined variables that the expressions ``exprs`` read."""
+    if not exprs:
+        return set()
+    found = (index.get(s.element_hash()) for s in ca.symvar(ca.vertcat(*exprs)))
+    return {j for j in found if j is not None and j in def_unit}
+
+
+def _resolve(keys, exprs, syms, def_reads):
+    """Substitute the unit's own definitions into each other (their order is acyclic),
+    in as many passes as their chains of reads need (``def_reads``: definition -> the
+    definitions it reads)."""
+    own = set(keys)
+    passes = substitution_passes({i: def_reads[i] & own for i in keys})
+    if not passes:
         return exprs
     Z = ca.vertcat(*[syms[i] for i in keys])
     E = exprs
-    for _ in range(len(keys) + 1):
-        if not ca.depends_on(E, Z):
-            break
+    for _ in range(passes):
         E = ca.substitute(E, Z, E)
     return E
 
 
-def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_vars,
+def _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads):
+    """A unit's outputs (its definitions ``outs_d`` read elsewhere, then its rows ``rk``)
+    with its definitions ``dk``, which read each other, substituted."""
+    E = _resolve(dk, ca.vertcat(*[defs[i] for i in dk]), syms, def_reads)
+    resolved = dict(zip(dk, ca.vertsplit(E)))
+    R = ca.vertcat(*[rows[r] for r in rk]) if rk else ca.SX(0, 1)
+    if rk:
+        R = ca.substitute(R, ca.vertcat(*[syms[i] for i in dk]), E)
+    return ca.vertcat(*[resolved[i] for i in outs_d], R)
+
+
+def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_owner, ode_vars,
                   owner_type, n_fixed, nx, nz, np_):
     """Build the :class:`GroupedDAE`.
 
@@ -368,7 +532,8 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
     index; ``slot``: variable index -> W position for states and unknowns, and
     element_hash -> W position for parameters and t (key ``("h", hash)``);
     ``defs``: variable index -> defining expression (aliases substituted, definitions
-    not); ``def_owner``: variable index -> owner path; ``rows``/``row_owner``: the
+    not); ``def_reads``: variable index -> the definitions its expression reads;
+    ``def_owner``: variable index -> owner path; ``rows``/``row_owner``: the
     implicit algebraic rows in their final order and their owners; ``ode_vars``: per state
     the variable index of its derivative; ``owner_type``: owner path -> class name.
     """
@@ -385,13 +550,10 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
 
     # unit graph: A reads a definition of B
     nU = len(owners)
-    reads = [set() for _ in range(nU)]
-    for u in range(nU):
-        ex = [defs[i] for i in unit_defs[u]] + [rows[r] for r in unit_rows[u]]
-        for s in ca.symvar(ca.vertcat(*ex)):
-            j = index.get(s.element_hash())
-            if j is not None and j in def_unit and def_unit[j] != u:
-                reads[u].add(def_unit[j])
+    read_defs = [set().union(*[def_reads[i] for i in unit_defs[u]])
+                 | _defs_read(index, def_unit, [rows[r] for r in unit_rows[u]])
+                 for u in range(nU)]
+    reads = [{def_unit[j] for j in read_defs[u]} - {u} for u in range(nU)]
     # merge cycles (strongly connected units)
     ii = [u for u in range(nU) for _ in reads[u]]
     jj = [v for u in range(nU) for v in reads[u]]
@@ -426,51 +588,32 @@ def group_by_type(*, syms, index, slot, defs, def_owner, rows, row_owner, ode_va
     # definitions needed outside their unit: read by another unit, or a derivative
     needed = {i for i in ode_vars if i in defs}
     for u in range(nU):
-        ex = [defs[i] for i in unit_defs[u]] + [rows[r] for r in unit_rows[u]]
-        for s in ca.symvar(ca.vertcat(*ex)):
-            j = index.get(s.element_hash())
-            if j is not None and j in def_unit and mid[def_unit[j]] != mid[u]:
-                needed.add(j)
+        needed.update(j for j in read_defs[u] if mid[def_unit[j]] != mid[u])
 
     # ---- templates: one per structure and level ----------------------------------------
-    pending = defaultdict(list)  # (level, signature) -> instances
+    pending = defaultdict(list)  # (level, structure number) -> instances
     kinds = {}
-    signatures = {}  # (level, canonical serialisation) -> _signature
-    canon = ca.SX.sym("c", 64)
+    structures = _Structures()
     for k, ms in enumerate(merged):
         dk = [i for u in ms for i in unit_defs[u]]
         rk = [r for u in ms for r in unit_rows[u]]
-        E = _resolve(dk, ca.vertcat(*[defs[i] for i in dk]) if dk else ca.SX(0, 1), syms)
-        resolved = dict(zip(dk, ca.vertsplit(E))) if dk else {}
-        R = ca.vertcat(*[rows[r] for r in rk]) if rk else ca.SX(0, 1)
-        if dk and rk:
-            R = ca.substitute(R, ca.vertcat(*[syms[i] for i in dk]), E)
         outs_d = [i for i in dk if i in needed]
-        out = ca.vertcat(*[resolved[i] for i in outs_d], R)
+        # the unit reads its own definitions (else substituting them changes nothing)
+        if dk and (len(ms) > 1 or not read_defs[ms[0]].isdisjoint(dk)):
+            out = _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads)
+        else:  # one concatenation: CasADi's calls cost tens of us each, whatever their size
+            out = ca.vertcat(*[defs[i] for i in outs_d], *[rows[r] for r in rk])
         if out.numel() == 0:
             continue
-        inputs = ca.symvar(out)
+        # one sort of the unit's graph gives its inputs (in symvar's order) and its print
+        free = ca.Function("u", [], [out], {"allow_free": True})
+        inputs = free.free_sx()
         slots = []
         for s in inputs:
             h = s.element_hash()
             j = index.get(h)
             slots.append(("v", j) if j is not None else ("h", h))
-        insym = ca.vertcat(*inputs) if inputs else ca.SX(0, 1)
-        f = ca.Function("u", [insym], [out])
-        # units equal up to their input symbols serialise equally once the inputs are
-        # canonical (fast, in C++); the instruction list (slow, in Python) is read once per
-        # such class, to find classes that differ only in constants
-        n_in = insym.numel()
-        if n_in > canon.numel():
-            canon = ca.SX.sym("c", 2 * n_in)
-        c = canon[:n_in]
-        skey = (level[k], ca.Function("u", [c], [f(c)]).serialize())
-        if skey not in signatures:
-            signatures[skey] = _signature(f)
-        sig, consts, calls = signatures[skey]
-        # a call's instruction does not name the function called (box tables): such units
-        # are grouped only when their canonical serialisations, which do, are equal
-        key = skey if calls else (level[k], sig)
+        key, consts, calls, f = structures.key(level[k], free, inputs, out)
         kinds.setdefault(key, owner_type.get(owners[ms[0]], "Component"))
         pending[key].append({"name": "+".join(owners[u] for u in ms), "slots": slots,
                              "consts": consts, "calls": calls, "f": f, "outs": outs_d,

@@ -241,3 +241,15 @@ def test_the_native_profile_of_a_pneumatic_step_is_the_committed_run():
         assert row in doc, row
     for fragment in bench.doc_fragments(d):
         assert fragment in flat, fragment
+
+
+def test_the_passes_cost_table_is_that_of_bench_grouping_json():
+    """docs/architecture.md "The passes' cost per instance" quotes the committed run of
+    benchmarks/bench_grouping.py, and that run made the same model with the old passes
+    and the new."""
+    import benchmarks.bench_grouping as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    assert all(r["identical"] for r in results.values())
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    assert bench.table(results) in doc
