@@ -13,7 +13,9 @@
    (maximum bipartite matching), otherwise the unmatched equations or unknowns are named;
 6. :mod:`~ltdmodel.compiler.grouping` (run by the Model on first use): one template per component
    structure, mapped over its instances, for the compiled kernels;
-7. :mod:`~ltdmodel.compiler.assemble`: the flat DAE, the observables, the symbol check, the Model.
+7. :mod:`~ltdmodel.compiler.assemble`: the flat DAE, the observables, the symbol check, the
+   states in the order of the Newton matrix's sparse LU (:mod:`~ltdmodel.compiler.ordering`),
+   the Model.
 
 Parameters stay symbolic: changing one never recompiles.  docs/architecture.md has the
 picture.

@@ -1,5 +1,6 @@
 """Pass 7, assemble: the flat DAE ``x' = ode``, ``0 = alg`` in x, z, p, t, every named
-quantity as an observable, the check that no undeclared symbol is left, and the
+quantity as an observable, the check that no undeclared symbol is left, the states'
+order (ltdmodel.compiler.ordering: the Newton matrix's sparse LU fills less), and the
 :class:`~ltdmodel.compiler.model.Model` (which runs the group-by-type pass on first use).
 """
 
@@ -9,6 +10,7 @@ import casadi as ca
 import numpy as np
 
 from ltdmodel.compiler.grouping import group_by_type
+from ltdmodel.compiler.ordering import state_order
 from ltdmodel.errors import ModelError, StructureError
 from ltdmodel.modelling.component import time
 
@@ -21,13 +23,14 @@ class VarInfo:
     kind: str  # 'state', 'algebraic', 'derivative', 'output', 'parameter'
 
 
-def grouped_builder(flat, var, al, dfn, st):
-    """A function that runs the group-by-type pass (ltdmodel.compiler.grouping) on these results."""
+def grouped_builder(flat, var, al, dfn, st, order):
+    """A function that runs the group-by-type pass (ltdmodel.compiler.grouping) on these
+    results, the states in ``order`` (flat state indices by position in x)."""
     nS, nA, nU = var.nS, var.nA, len(st.unknown)
     params = flat.params
 
     def grouped():
-        slot = {i: i for i in range(nS)}
+        slot = {int(i): k for k, i in enumerate(order)}
         slot.update({i: nS + j for j, i in enumerate(st.unknown)})
         for k, (_, p) in enumerate(params):
             slot[("h", p.symbol.element_hash())] = nS + nU + k
@@ -37,7 +40,7 @@ def grouped_builder(flat, var, al, dfn, st):
             defs={i: e for i, (e, _) in dfn.defs.items()}, def_reads=dfn.reads,
             def_owner={i: al.owners[k] for i, (_, k) in dfn.defs.items()},
             rows=[al.rows[k] for k in st.keep], row_owner=[al.owners[k] for k in st.keep],
-            ode_vars=[nS + nA + i for i in range(nS)], owner_type=flat.owner_type,
+            ode_vars=[nS + nA + int(i) for i in order], owner_type=flat.owner_type,
             n_fixed=nS + nU + len(params) + 1, nx=nS, nz=nU, np_=len(params))
 
     return grouped
@@ -98,10 +101,13 @@ def assemble(flat, var, al, dfn, st):
         info[f"der({n})"] = VarInfo(f"der({n})", f"({v.unit})/s", f"rate of {n}", "derivative")
     for n, _, unit, desc in outputs:
         info[n] = VarInfo(n, unit, desc, "output")
+    # the states in the order of the Newton matrix's sparse LU (ltdmodel.compiler.ordering)
+    order = state_order(ode, x)
+    x, ode, states = x[order.tolist()], ode[order.tolist()], [states[i] for i in order]
 
     return Model(
         name=root.name,
-        grouped=grouped_builder(flat, var, al, dfn, st),
+        grouped=grouped_builder(flat, var, al, dfn, st, order),
         x=x, z=z, p=ca.vertcat(*[p.symbol for _, p in params]) if params else ca.SX(0, 1),
         t=time, ode=ode, alg=G,
         state_names=[n for n, _ in states],

@@ -10,7 +10,7 @@ import pytest
 from ltdmodel.studies.rigs import build_train
 
 import ltdmodel as ltd
-from ltdmodel.compiler import grouping
+from ltdmodel.compiler import grouping, ordering
 
 TRAINS = {
     "wedge": lambda: build_train("wedge", 6),
@@ -162,9 +162,29 @@ DIGESTS = {
 }
 
 
-@pytest.mark.parametrize("train", list(DIGESTS))
-def test_the_model_and_its_library_key_are_those_of_the_passes_before(train):
+#: the same digests with the states in the order of the Newton matrix's sparse LU
+#: (ltdmodel.compiler.ordering, the default since issue 22's emergency target; the
+#: digests above are the same model in flatten's order, window 1)
+ORDERED_DIGESTS = {
+    "wedge": ("6a590516d7b338ee", "c119bf6b9ea5b94c", "cfa1d89828e76a94"),
+    "lookup": ("2e40db1182e06728", "e88ac47496f9942f", "c2c3ea2501eed585"),
+    "pneumatic": ("abd740d915539c1b", "4503d50ee1c4c2b1", "59e13fe5360ecd56"),
+}
+
+
+def digests(train):
     m = ltd.compile(TRAINS[train]())
-    assert (_digest(m.residual_function().serialize()),
-            _digest(m.observable_function().serialize()),
-            grouped_digest(m.grouped)) == DIGESTS[train]
+    return (_digest(m.residual_function().serialize()),
+            _digest(m.observable_function().serialize()), grouped_digest(m.grouped))
+
+
+@pytest.mark.parametrize("train", list(DIGESTS))
+def test_the_model_and_its_library_key_are_those_of_the_passes_before(train, monkeypatch):
+    """In flatten's order (the state order's window 1) the model is the passes' before."""
+    monkeypatch.setattr(ordering, "WINDOW", 1)
+    assert digests(train) == DIGESTS[train]
+
+
+@pytest.mark.parametrize("train", list(ORDERED_DIGESTS))
+def test_the_model_in_the_state_order_of_the_sparse_lu(train):
+    assert digests(train) == ORDERED_DIGESTS[train]

@@ -1,0 +1,64 @@
+"""The order of the states: what IDAS's Newton matrix ``cj I - J`` is laid out in, and so
+what csparse factorises it in (CasADi's csparse plugin keeps the natural order, with
+pivots on the diagonal as its small pivot tolerance keeps them).
+
+Flatten's depth-first order keeps the Jacobian banded along a train; within the band an
+elimination fills in every later unknown a row or column reaches.  So the states are
+reordered by a minimum degree elimination on the structural pattern of ``d ode / d x``
+(symmetrised), whose candidates are only the first :data:`WINDOW` states not yet ordered
+in flatten's order: the band is kept (a state moves a few places at most), and within it
+the states a neighbour reads go after the ones only their own component reads.  On the
+212-vehicle pneumatic train (benchmarks/bench_idas_rest.py, part ``ordering``) this
+takes L + U from 27,833 to about 21,500 non-zeros and a csparse factorisation from about
+500 to 420 us.
+
+A change of the order changes the arithmetic's rounding only (the same equations, the
+same unknowns).  The algebraic unknowns keep their order, after the states.
+"""
+
+import casadi as ca
+import numpy as np
+
+#: states of flatten's order a step of the elimination may choose from
+WINDOW = 16
+
+
+def windowed_minimum_degree(rows, cols, n, window=None):
+    """The elimination order (a permutation of ``range(n)``) of the symmetric pattern
+    given by the entries ``rows``, ``cols``: at each step the state of least degree in
+    the elimination graph among the first ``window`` not yet eliminated, ties to the
+    first (``window`` None: :data:`WINDOW`; 1: flatten's order)."""
+    window = WINDOW if window is None else window
+    adj = [set() for _ in range(n)]
+    for i, j in zip(rows, cols):
+        if i != j:
+            adj[i].add(j)
+            adj[j].add(i)
+    done = np.zeros(n, dtype=bool)
+    order, head = [], 0
+    for _ in range(n):
+        while done[head]:
+            head += 1
+        candidates, j = [], head
+        while len(candidates) < window and j < n:
+            if not done[j]:
+                candidates.append(j)
+            j += 1
+        v = min(candidates, key=lambda c: len(adj[c]))  # min keeps the first of equals
+        for u in adj[v]:  # v's neighbours become a clique: the fill of eliminating v
+            adj[u] |= adj[v]
+            adj[u].discard(u)
+            adj[u].discard(v)
+        done[v] = True
+        order.append(v)
+    return np.array(order, dtype=int)
+
+
+def state_order(ode, x):
+    """The order of the states ``x`` (SX column) by :func:`windowed_minimum_degree` of
+    the pattern of ``jacobian(ode, x)``."""
+    n = x.numel()
+    if n < 2:
+        return np.arange(n)
+    rows, cols = ca.jacobian_sparsity(ode, x).get_triplet()
+    return windowed_minimum_degree(rows, cols, n)
