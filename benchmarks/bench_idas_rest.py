@@ -3,7 +3,7 @@ integrator's settings and the layout of the unknowns could cut.
 
     PYTHONPATH=. python benchmarks/bench_idas_rest.py [--window S] [--parts profile,outputs,
         options,ordering,whole] [--rounds N] [--whole JSON] [--whole-cases emergency,
-        full-service] [--out PATH]
+        full-service] [--out PATH] [--write-docs]
 
 The 212-vehicle emergency stop with ``brake="pneumatic"`` (``ltd run emergency-braking
 --brake pneumatic``: the study's train, its 10 ms grid and ``rigs.TOLERANCES``), the
@@ -41,7 +41,10 @@ load average is printed beside every run.  Parts:
   the braking distance and the largest coupler force against
   docs/results/pneumatic_brake.json.
 
-Writes ``--out``.txt and .json (default benchmarks/results/bench_idas_rest).
+Writes ``--out``.txt and .json (default benchmarks/results/bench_idas_rest; the committed
+runs: bench_idas_rest.json without the part 'whole', bench_idas_rest_whole.json with it
+alone).  ``--write-docs`` writes docs/architecture.md's block "The rest of a step,
+natively" from those two files (:func:`render_docs`) and runs nothing.
 """
 
 import argparse
@@ -325,6 +328,71 @@ def whole_rows(rows):
     return out
 
 
+# ---- the docs' block --------------------------------------------------------------------
+
+DOC = Path(__file__).parents[1] / "docs" / "architecture.md"
+BEGIN, END = "<!-- bench_idas_rest:begin -->", "<!-- bench_idas_rest:end -->"
+RESULTS = Path(__file__).parent / "results" / "bench_idas_rest.json"
+RESULTS_WHOLE = Path(__file__).parent / "results" / "bench_idas_rest_whole.json"
+
+
+def render_docs(d, whole_runs):
+    """docs/architecture.md section 5's block "The rest of a step, natively" from the
+    committed JSON ``d`` (bench_idas_rest.json) and the part 'whole''s rows
+    (bench_idas_rest_whole.json)."""
+    f = doc_fragments(d)
+    o = d["ordering"]
+    options = [x for x in f if x.startswith("`")]
+    loads = [r["load"] for r in d["options"]] + [r["load"] for r in o["rows"]]
+    return "\n".join([
+        "(Generated from benchmarks/results/bench_idas_rest.json and "
+        "bench_idas_rest_whole.json by `PYTHONPATH=. python benchmarks/bench_idas_rest.py "
+        f"--write-docs`; the shared 2-core machine at a load average of {min(loads):.1f}-"
+        f"{max(loads):.1f}; CPU time of the process, the MX path on one thread.)",
+        "",
+        f"*The profile*, the emergency's first {d['window_s']:g} s ({d['nx']:,} unknowns): "
+        f"{f[0]}, perf's call stacks put into the parts of a step:",
+        "",
+        "| part of a step | us per step | share of the samples |",
+        "|---|---|---|",
+        *markdown_rows(d["profile"]),
+        "",
+        f"Of that, {f[1]} and {f[2]}. *The output grid*: in the profile "
+        f"{f[3]} (IDAS's interpolation and CasADi's copies); the study's 10 ms grid against "
+        f"every tenth of its times, alternated: {f[4]}, {f[5]}.",
+        "",
+        "*IDAS's options*, each beside the current setting in the same window (mean of "
+        f"{len([r for r in d['options'] if not r['option']])} rounds): " + "; ".join(options)
+        + ".",
+        "",
+        f"*Orderings* of the Newton matrix at {d['window_s']:g} s ({o['n']:,} unknowns, "
+        f"{o['nnz']:,} non-zeros), csparse's natural-order LU of each (the least of three "
+        "timings alone); the best wagon block: " + ", ".join(o["best_block"]) + ":",
+        "",
+        "| order | L + U | factorisation (us) | solve (us) |",
+        "|---|---|---|---|",
+        *ordering_rows(d),
+        "",
+        "*The whole validated runs* (`plot_pneumatic.run`'s: 50 ms grid), with and without "
+        "a setting:",
+        "",
+        "| case | setting | steps | CPU (s) | real time / CPU | us per step | distance (m) "
+        "| largest force (kN, vehicle) |",
+        "|---|---|---|---|---|---|---|---|",
+        *whole_rows(whole_runs),
+    ])
+
+
+def write_docs():
+    """Replace the block between BEGIN and END in docs/architecture.md."""
+    d = json.loads(RESULTS.read_text())
+    whole_runs = json.loads(RESULTS_WHOLE.read_text())["whole"]
+    text = DOC.read_text()
+    head, rest = text.split(BEGIN)
+    _, tail = rest.split(END)
+    DOC.write_text(head + BEGIN + "\n" + render_docs(d, whole_runs) + "\n" + END + tail)
+
+
 # ---- outputs ----------------------------------------------------------------------------
 
 def outputs(model, window, rounds):
@@ -522,7 +590,12 @@ def main():
                     help="JSON list of the settings of the part 'whole'")
     ap.add_argument("--whole-cases", default="emergency,full-service")
     ap.add_argument("--out", default="benchmarks/results/bench_idas_rest")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="write docs/architecture.md's block 'The rest of a step, natively' "
+                         "from the committed JSON, run nothing")
     a = ap.parse_args()
+    if a.write_docs:
+        return write_docs()
     say(f"bench_idas_rest ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
         f"{os.cpu_count()} cores, shared; load {load():.2f} at the start): the 212-vehicle "
         f"emergency, pneumatic brake, the first {a.window:g} s; CPU time of this process")

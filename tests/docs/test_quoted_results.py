@@ -230,15 +230,20 @@ def test_the_outputs_regression_block_is_that_of_bench_outputs_a_json():
 def test_the_native_profile_of_a_pneumatic_step_is_the_committed_run():
     """docs/architecture.md section 5's native profile of the emergency's step (its table of
     parts, the phrases quoted, the orderings and the whole runs) is generated from
-    benchmarks/results/bench_idas_rest.json (benchmarks/bench_idas_rest.py)."""
+    benchmarks/results/bench_idas_rest.json and bench_idas_rest_whole.json
+    (benchmarks/bench_idas_rest.py --write-docs)."""
     import benchmarks.bench_idas_rest as bench
 
-    d = json.loads((ROOT / "benchmarks" / "results" / "bench_idas_rest.json").read_text())
-    doc = (ROOT / "docs" / "architecture.md").read_text()
-    flat = " ".join(doc.split())
+    d = json.loads(bench.RESULTS.read_text())
+    whole = json.loads(bench.RESULTS_WHOLE.read_text())["whole"]
+    doc = bench.DOC.read_text()
+    assert "### The rest of a step, natively" in doc
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render_docs(d, whole).strip()
+    flat = " ".join(block.split())
     for row in bench.markdown_rows(d["profile"]) + bench.ordering_rows(d) + bench.whole_rows(
-            d["whole"]):
-        assert row in doc, row
+            whole):
+        assert row in block, row
     for fragment in bench.doc_fragments(d):
         assert fragment in flat, fragment
 
