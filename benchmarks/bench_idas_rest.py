@@ -113,16 +113,38 @@ def counts(res):
     s = res.stats
     return {"steps": s["nsteps"], "nre": s["nfevals"], "nni": s["nniters"],
             "setups": s["nlinsetups"], "netf": s["netfails"], "ncfn": s["nncfails"],
-            "cpu_s": res.cpu_time, "us_per_step": 1e6 * res.cpu_time / s["nsteps"]}
+            "cpu_s": res.cpu_time, "us_per_step": 1e6 * res.cpu_time / s["nsteps"],
+            "wall_s": res.wall_time, "wall_us_per_step": 1e6 * res.wall_time / s["nsteps"]}
 
 
 # ---- profile ----------------------------------------------------------------------------
 
+#: the pseudo-frame :func:`parse_perf_script` puts first in a sample of another thread
+#: than the process's main thread (the fused program's worker)
+WORKER = "[worker thread]"
+
+
+def on_worker(stack):
+    return stack[0] == WORKER
+
+
+def waits(stack):
+    """In the fused program's wait (its spin loop, sched_yield, the condition variable)."""
+    return in_library(stack) and any(re.search(r"_wait\b|sched_yield", f.split(" [")[0])
+                                     for f in stack)
+
+
 #: the parts of a step, in the order printed: (part, test on the sample's call stack, a
 #: tuple of "symbol [object]" frames from the root): the first part whose test holds
 PARTS = (
+    ("worker thread: the fused program's tasks", lambda s: on_worker(s) and not waits(s)),
+    ("worker thread: waiting for a job or a phase (spin, yield, sleep)", on_worker),
+    ("residual: waiting for the worker at a phase's end", lambda s: has(s, "resF")
+     and waits(s)),
     ("residual: compiled library", lambda s: has(s, "resF") and in_library(s)),
     ("residual: CasADi's call (timers, interrupt check)", lambda s: has(s, "resF")),
+    ("Jacobian: waiting for the worker at a phase's end", lambda s: has(s, "calc_jacF")
+     and waits(s)),
     ("Jacobian: compiled library", lambda s: has(s, "calc_jacF") and in_library(s)),
     ("Jacobian: CasADi's call", lambda s: has(s, "calc_jacF")),
     ("Newton matrix: Jacobian copied into the LU's pattern (casadi_copy_block)",
@@ -163,9 +185,10 @@ def in_library(stack):
     return any(f.endswith("[ltd]") for f in stack)
 
 
-def parse_perf_script(text):
+def parse_perf_script(text, pid=None):
     """Call stacks (root first) of ``perf script -F comm,tid,ip,sym,dso`` output, each
-    frame "symbol [object]", the model's library as object "ltd"."""
+    frame "symbol [object]", the model's library as object "ltd"; a sample of a thread
+    other than ``pid``'s main thread starts with the frame :data:`WORKER`."""
     stacks, cur = [], None
     for line in text.splitlines():
         if not line.strip():
@@ -173,7 +196,10 @@ def parse_perf_script(text):
                 stacks.append(tuple(reversed(cur)))
             cur = None
         elif not line[0].isspace():
+            tid = re.search(r"\s(\d+)\s*$", line)
             cur = []
+            if pid is not None and tid and int(tid.group(1)) != pid:
+                cur.append(WORKER)
         elif cur is not None:
             parts = line.split(None, 1)
             if len(parts) < 2:
@@ -186,7 +212,8 @@ def parse_perf_script(text):
             cur.append(f"{name} [{obj}]")
     if cur:
         stacks.append(tuple(reversed(cur)))
-    return stacks
+    # the thread's pseudo-frame (appended first) belongs at the root
+    return [(WORKER, *st[:-1]) if st and st[-1] == WORKER else st for st in stacks]
 
 
 def self_frame(stack):
@@ -217,7 +244,7 @@ def perf_run(model, t):
         p.wait()
         out = subprocess.run([perf, "script", "-i", data, "-F", "comm,tid,ip,sym,dso"],
                              capture_output=True, text=True)
-    return res, parse_perf_script(out.stdout) or None
+    return res, parse_perf_script(out.stdout, os.getpid()) or None
 
 
 def profile(model, window):
@@ -236,12 +263,23 @@ def profile(model, window):
     say(f"  sampled by perf ({PERF_HZ} Hz, dwarf call stacks): {n:,} samples, CPU "
         f"{res.cpu_time:.2f} s = {c['us_per_step']:.0f} us per step, load {load():.2f}; "
         "us per step (share of the samples):")
+    worker = sum(on_worker(s) for s in stacks)
+    say(f"  wall {res.wall_time:.2f} s = {c['wall_us_per_step']:.0f} us per step; samples of "
+        f"the main thread {n - worker:,} ({1e6 * (n - worker) / PERF_HZ / c['steps']:.0f} us "
+        f"per step at {PERF_HZ} Hz), of the worker thread {worker:,}")
     parts = collections.Counter(part_of(s) for s in stacks)
+    own = collections.defaultdict(collections.Counter)  # part -> its self frames
+    for st in stacks:
+        own[part_of(st)][self_frame(st)] += 1
     rows = []
     for name, _ in PARTS:
         k = parts.get(name, 0)
-        rows.append({"part": name, "samples": k, "share": k / n, "us_per_step": k * us})
-        say(f"    {k * us:6.1f} us  {100 * k / n:5.1f} %  {name}")
+        top = [{"symbol": f, "us_per_step": v * us} for f, v in own[name].most_common(3)]
+        rows.append({"part": name, "samples": k, "share": k / n, "us_per_step": k * us,
+                     "symbols": top})
+        say(f"    {k * us:6.1f} us  {100 * k / n:5.1f} %  {name}" + (
+            "  (" + ", ".join(f"{x['symbol'][:50]} {x['us_per_step']:.1f}" for x in top) + ")"
+            if k else ""))
     objects = collections.Counter(self_frame(s).rsplit(" [", 1)[1][:-1] for s in stacks)
     symbols = collections.Counter(self_frame(s) for s in stacks)
     say("  self time by shared object (us per step, share), the heaviest symbols in each:")
@@ -255,7 +293,8 @@ def profile(model, window):
             continue
         say(f"    {k * us:6.1f} us {100 * k / n:5.1f} %  {obj}: " + ", ".join(
             f"{f.rsplit(' [', 1)[0][:60]} {v * us:.1f}" for f, v in syms if v / n >= 0.001))
-    return {"plain": counts(plain), "profiled": c, "samples": n, "parts": rows,
+    return {"plain": counts(plain), "profiled": c, "samples": n,
+            "worker_samples": worker, "parts": rows,
             "objects": by_object}
 
 

@@ -248,6 +248,22 @@ def test_the_native_profile_of_a_pneumatic_step_is_the_committed_run():
         assert fragment in flat, fragment
 
 
+def test_the_state_order_block_is_the_committed_run():
+    """docs/architecture.md "The states' order for the sparse LU" is generated from
+    benchmarks/results/bench_state_order*.json (bench_state_order.py --write-docs), and
+    the whole runs' two orders stopped the train at the same distance (centimetres)."""
+    import benchmarks.bench_state_order as bench
+
+    runs = bench.results()
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render_docs(runs).strip()
+    rows = runs["bench_state_order"]["rows"]
+    for case in {r["case"] for r in rows}:
+        distances = [r["braking_distance_m"] for r in rows if r["case"] == case]
+        assert max(distances) - min(distances) < 0.05, case
+
+
 def test_the_passes_cost_table_is_that_of_bench_grouping_json():
     """docs/architecture.md "The passes' cost per instance" quotes the committed run of
     benchmarks/bench_grouping.py, and that run made the same model with the old passes
