@@ -44,7 +44,11 @@ load average is printed beside every run.  Parts:
 Writes ``--out``.txt and .json (default benchmarks/results/bench_idas_rest; the committed
 runs: bench_idas_rest.json without the part 'whole', bench_idas_rest_whole.json with it
 alone).  ``--write-docs`` writes docs/architecture.md's block "The rest of a step,
-natively" from those two files (:func:`render_docs`) and runs nothing.
+natively" from those two files and bench_idas_rest_fused.json (the part 'profile' of the
+fused program on two threads; :func:`render_docs`) and runs nothing.  The part
+'ordering' finds the wagon block in flatten's order (a block starts at a wagon's
+``brk.valve.x``): run it on a model compiled with ``ltdmodel.compiler.ordering.WINDOW``
+1, as the committed run was (before the compiler's state order).
 """
 
 import argparse
@@ -251,6 +255,7 @@ def profile(model, window):
     t = grid(window)
     integrator(model, t, **rigs.TOLERANCES)  # built before perf attaches
     plain = run(model, t)
+    load_plain = load()
     say(f"profile: the first {window:g} s, unprofiled: {counts(plain)['steps']:,} steps, CPU "
         f"{plain.cpu_time:.2f} s = {counts(plain)['us_per_step']:.0f} us per step, load "
         f"{load():.2f}")
@@ -294,7 +299,7 @@ def profile(model, window):
         say(f"    {k * us:6.1f} us {100 * k / n:5.1f} %  {obj}: " + ", ".join(
             f"{f.rsplit(' [', 1)[0][:60]} {v * us:.1f}" for f, v in syms if v / n >= 0.001))
     return {"plain": counts(plain), "profiled": c, "samples": n,
-            "worker_samples": worker, "parts": rows,
+            "worker_samples": worker, "load": [load_plain, load()], "parts": rows,
             "objects": by_object}
 
 
@@ -375,7 +380,7 @@ RESULTS = Path(__file__).parent / "results" / "bench_idas_rest.json"
 RESULTS_WHOLE = Path(__file__).parent / "results" / "bench_idas_rest_whole.json"
 
 
-def render_docs(d, whole_runs):
+def render_docs(d, whole_runs, fused=None):
     """docs/architecture.md section 5's block "The rest of a step, natively" from the
     committed JSON ``d`` (bench_idas_rest.json) and the part 'whole''s rows
     (bench_idas_rest_whole.json)."""
@@ -419,17 +424,60 @@ def render_docs(d, whole_runs):
         "| largest force (kN, vehicle) |",
         "|---|---|---|---|---|---|---|---|",
         *whole_rows(whole_runs),
+        *([""] + render_fused(fused) if fused else []),
     ])
+
+
+RESULTS_FUSED = Path(__file__).parent / "results" / "bench_idas_rest_fused.json"
+
+
+def render_fused(d):
+    """The block's part of the fused program's two-thread step (bench_idas_rest_fused.json:
+    ``--parts profile`` after the fused program and the compiler's state order)."""
+    prof = d["profile"]
+    p, q, n, w = prof["plain"], prof["profiled"], prof["samples"], prof["worker_samples"]
+    return [
+        f"*The fused program on two threads* (the same window after it and the compiler's "
+        f"state order, `--parts profile --out benchmarks/results/bench_idas_rest_fused`; "
+        f"load average {min(prof['load']):.1f}-{max(prof['load']):.1f}): {p['steps']:,} "
+        f"steps, unprofiled {p['cpu_s']:.2f} s CPU of both threads ({p['us_per_step']:.0f} "
+        f"us per step) in {p['wall_s']:.2f} s wall ({p['wall_us_per_step']:.0f} us per "
+        f"step); sampled {q['cpu_s']:.2f} s CPU, {n:,} samples, {n - w:,} of the main "
+        f"thread ({1e6 * (n - w) / PERF_HZ / q['steps']:.0f} us per step) and {w:,} of the "
+        "worker; CPU us per step of both threads:",
+        "",
+        "| part of a step | us per step | share of the samples |",
+        "|---|---|---|",
+        *markdown_rows(prof),
+        "",
+        "Summed: " + "; ".join(f"{label} {_us(prof, *starts)[0]:.0f} us "
+                               f"({100 * _us(prof, *starts)[1]:.1f} %)"
+                               for label, starts in FUSED_SUMS) + ".",
+    ]
+
+
+#: the sums render_fused quotes: (label, the parts' name prefixes)
+FUSED_SUMS = (
+    ("the worker thread", ("worker",)),
+    ("the residual on the main thread", ("residual",)),
+    ("the Jacobian on the main thread", ("Jacobian",)),
+    ("the Newton matrix and its factorisation (CasADi's copy and NaN check, csparse)",
+     ("Newton matrix", "LU factorisation")),
+    ("the solves", ("LU solves",)),
+    ("IDAS's own work", ("IDAS",)),
+    ("CasADi's integrator and the rest", ("CasADi integrator", "outside")))
 
 
 def write_docs():
     """Replace the block between BEGIN and END in docs/architecture.md."""
     d = json.loads(RESULTS.read_text())
     whole_runs = json.loads(RESULTS_WHOLE.read_text())["whole"]
+    fused = json.loads(RESULTS_FUSED.read_text())
     text = DOC.read_text()
     head, rest = text.split(BEGIN)
     _, tail = rest.split(END)
-    DOC.write_text(head + BEGIN + "\n" + render_docs(d, whole_runs) + "\n" + END + tail)
+    DOC.write_text(head + BEGIN + "\n" + render_docs(d, whole_runs, fused) + "\n" + END
+                   + tail)
 
 
 # ---- outputs ----------------------------------------------------------------------------

@@ -48,6 +48,22 @@ def run(window):
     return res, names, np.vstack([res[n] for n in names])
 
 
+def doc_fragments(d):
+    """The phrases docs/architecture.md quotes from the committed JSON ``d``
+    (tests/docs/test_quoted_results.py checks each is there)."""
+    quiet, ringing = (d["runs"][k] for k in ("flatten's order", "LU order"))
+    top = sorted(ringing["pipe_flow_std_kg_per_s"].items(), key=lambda kv: -kv[1])[:8]
+    vehicles = sorted(int(k) for k, _ in top)
+    w = ringing["most_flow"]
+    return [f"{quiet['steps']:,} and {ringing['steps']:,} steps",
+            f"vehicles {vehicles[0]}-{vehicles[-1]}",
+            f"{top[-1][1]:.1e}-{top[0][1]:.1e} kg/s against a median of "
+            f"{ringing['pipe_flow_std_median_kg_per_s']:.1e} over the train "
+            f"({quiet['pipe_flow_std_median_kg_per_s']:.1e} in the other run)",
+            f"{w['p1']['std_Pa']:.0f} Pa about {w['p1']['mean_Pa'] / 1e3:.1f} kPa",
+            f"{w['p2']['std_Pa']:.1f} Pa"]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="benchmarks/results/pipe_ringing")
@@ -79,9 +95,12 @@ def main():
         say("  brake pipe m_flow1 std (kg/s), the largest: " + ", ".join(
             f"vehicle {k} {flow[k]:.1e}" for k in worst) + f"; median over the vehicles "
             f"{out['runs'][label]['pipe_flow_std_median_kg_per_s']:.1e}")
+        out["runs"][label]["most_flow"] = {"vehicle": worst[0]}
         for n in ("p1", "p2"):
             k = worst[0]
             i = names.index(f"bp{k}.{n}")
+            out["runs"][label]["most_flow"][n] = {"mean_Pa": float(X[i, span].mean()),
+                                                  "std_Pa": float(X[i, span].std())}
             say(f"  bp{k}.{n}: mean {X[i, span].mean():.1f} Pa, std {X[i, span].std():.2f} Pa")
     Path(a.out + ".txt").write_text("\n".join(lines) + "\n")
     Path(a.out + ".json").write_text(json.dumps(out, indent=1) + "\n")

@@ -229,17 +229,19 @@ def test_the_outputs_regression_block_is_that_of_bench_outputs_a_json():
 
 def test_the_native_profile_of_a_pneumatic_step_is_the_committed_run():
     """docs/architecture.md section 5's native profile of the emergency's step (its table of
-    parts, the phrases quoted, the orderings and the whole runs) is generated from
-    benchmarks/results/bench_idas_rest.json and bench_idas_rest_whole.json
+    parts, the phrases quoted, the orderings, the whole runs and the fused program's
+    profile) is generated from benchmarks/results/bench_idas_rest.json,
+    bench_idas_rest_whole.json and bench_idas_rest_fused.json
     (benchmarks/bench_idas_rest.py --write-docs)."""
     import benchmarks.bench_idas_rest as bench
 
     d = json.loads(bench.RESULTS.read_text())
     whole = json.loads(bench.RESULTS_WHOLE.read_text())["whole"]
+    fused = json.loads(bench.RESULTS_FUSED.read_text())
     doc = bench.DOC.read_text()
     assert "### The rest of a step, natively" in doc
     block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
-    assert block.strip() == bench.render_docs(d, whole).strip()
+    assert block.strip() == bench.render_docs(d, whole, fused).strip()
     flat = " ".join(block.split())
     for row in bench.markdown_rows(d["profile"]) + bench.ordering_rows(d) + bench.whole_rows(
             whole):
@@ -262,6 +264,20 @@ def test_the_state_order_block_is_the_committed_run():
     for case in {r["case"] for r in rows}:
         distances = [r["braking_distance_m"] for r in rows if r["case"] == case]
         assert max(distances) - min(distances) < 0.05, case
+
+
+def test_the_pipe_ringing_paragraph_quotes_the_committed_run():
+    """docs/architecture.md "Where the emergency's extra steps go" quotes
+    benchmarks/results/pipe_ringing.json (benchmarks/pipe_ringing.py), whose two runs fall
+    into the two modes of the step count."""
+    import benchmarks.pipe_ringing as bench
+
+    d = json.loads((ROOT / "benchmarks" / "results" / "pipe_ringing.json").read_text())
+    quiet, ringing = (d["runs"][k]["steps"] for k in ("flatten's order", "LU order"))
+    assert ringing > 1.1 * quiet
+    flat = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
+    for fragment in bench.doc_fragments(d):
+        assert fragment in flat, fragment
 
 
 def test_the_passes_cost_table_is_that_of_bench_grouping_json():
