@@ -47,8 +47,9 @@ alone).  ``--write-docs`` writes docs/architecture.md's block "The rest of a ste
 natively" from those two files and bench_idas_rest_fused.json (the part 'profile' of the
 fused program on two threads; :func:`render_docs`) and runs nothing.  The part
 'ordering' finds the wagon block in flatten's order (a block starts at a wagon's
-``brk.valve.x``): run it on a model compiled with ``ltdmodel.compiler.ordering.WINDOW``
-1, as the committed run was (before the compiler's state order).
+``brk.valve.x``): it compiles the study's train in that order itself (the state order's
+window 1), and adds the compiler's state order as a row; its committed run with that row
+is bench_idas_rest_ordering.json (the docs' table of orderings is that file's).
 """
 
 import argparse
@@ -76,6 +77,7 @@ from ltdmodel.components.train.record import built  # noqa: E402
 from ltdmodel.studies import emergency_braking, rigs  # noqa: E402
 
 import ltdmodel as ltd  # noqa: E402
+from ltdmodel.compiler import ordering as state_ordering  # noqa: E402
 from ltdmodel.solvers.simulate import integrator  # noqa: E402
 
 #: the study's build (gear, wagons, speed, command, brake) as ``ltd run`` keys its cache
@@ -380,19 +382,22 @@ RESULTS = Path(__file__).parent / "results" / "bench_idas_rest.json"
 RESULTS_WHOLE = Path(__file__).parent / "results" / "bench_idas_rest_whole.json"
 
 
-def render_docs(d, whole_runs, fused=None):
+def render_docs(d, whole_runs, fused=None, orders=None):
     """docs/architecture.md section 5's block "The rest of a step, natively" from the
     committed JSON ``d`` (bench_idas_rest.json) and the part 'whole''s rows
     (bench_idas_rest_whole.json)."""
     f = doc_fragments(d)
-    o = d["ordering"]
+    orders = orders or d  # the part 'ordering' of its own run, else of d's
+    o = orders["ordering"]
     options = [x for x in f if x.startswith("`")]
     loads = [r["load"] for r in d["options"]] + [r["load"] for r in o["rows"]]
     return "\n".join([
-        "(Generated from benchmarks/results/bench_idas_rest.json and "
-        "bench_idas_rest_whole.json by `PYTHONPATH=. python benchmarks/bench_idas_rest.py "
+        "(Generated from benchmarks/results/bench_idas_rest.json, "
+        "bench_idas_rest_whole.json, bench_idas_rest_ordering.json and "
+        "bench_idas_rest_fused.json by `PYTHONPATH=. python benchmarks/bench_idas_rest.py "
         f"--write-docs`; the shared 2-core machine at a load average of {min(loads):.1f}-"
-        f"{max(loads):.1f}; CPU time of the process, the MX path on one thread.)",
+        f"{max(loads):.1f}; CPU time of the process, the MX path on one thread but for the "
+        "orderings (csparse alone) and the fused program's profile.)",
         "",
         f"*The profile*, the emergency's first {d['window_s']:g} s ({d['nx']:,} unknowns): "
         f"{f[0]}, perf's call stacks put into the parts of a step:",
@@ -415,7 +420,7 @@ def render_docs(d, whole_runs, fused=None):
         "",
         "| order | L + U | factorisation (us) | solve (us) |",
         "|---|---|---|---|",
-        *ordering_rows(d),
+        *ordering_rows(orders),
         "",
         "*The whole validated runs* (`plot_pneumatic.run`'s: 50 ms grid), with and without "
         "a setting:",
@@ -429,6 +434,7 @@ def render_docs(d, whole_runs, fused=None):
 
 
 RESULTS_FUSED = Path(__file__).parent / "results" / "bench_idas_rest_fused.json"
+RESULTS_ORDERING = Path(__file__).parent / "results" / "bench_idas_rest_ordering.json"
 
 
 def render_fused(d):
@@ -473,10 +479,11 @@ def write_docs():
     d = json.loads(RESULTS.read_text())
     whole_runs = json.loads(RESULTS_WHOLE.read_text())["whole"]
     fused = json.loads(RESULTS_FUSED.read_text())
+    orders = json.loads(RESULTS_ORDERING.read_text())
     text = DOC.read_text()
     head, rest = text.split(BEGIN)
     _, tail = rest.split(END)
-    DOC.write_text(head + BEGIN + "\n" + render_docs(d, whole_runs, fused) + "\n" + END
+    DOC.write_text(head + BEGIN + "\n" + render_docs(d, whole_runs, fused, orders) + "\n" + END
                    + tail)
 
 
@@ -602,7 +609,18 @@ def csparse_dm(B):
                              B.indices.astype(int).tolist()), B.data)
 
 
+def flatten_order_model():
+    """The study's model in flatten's order (the state order's window 1), the layout the
+    block search reads (a wagon's block starts at its brk.valve.x)."""
+    default, state_ordering.WINDOW = state_ordering.WINDOW, 1
+    try:
+        return ltd.compile(emergency_braking.build(*BUILD))
+    finally:
+        state_ordering.WINDOW = default
+
+
 def ordering(model, window, rounds):
+    model = flatten_order_model()
     res = run(model, grid(window))
     xs = res.x[:, -1] / model.state_nominal
     cj = 2.0 / (window / res.stats["nsteps"])  # alpha / h of a typical step (order ~2)
@@ -620,6 +638,9 @@ def ordering(model, window, rounds):
         perms[spec] = sla.splu(S, permc_spec=spec, diag_pivot_thresh=0.0,
                                options={"SymmetricMode": True}).perm_c
     perms["best wagon block order"] = block_order(roles, block, order)
+    pr, pc = S.nonzero()
+    perms["the compiler's state order (ordering.py)"] = \
+        state_ordering.windowed_minimum_degree(pr, pc, n)
     say(f"ordering: Newton matrix at {window:g} s, {n:,} unknowns, {A.nnz:,} non-zeros; best "
         f"wagon block: {', '.join(order)}")
     rows = []

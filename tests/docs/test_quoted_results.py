@@ -231,20 +231,21 @@ def test_the_native_profile_of_a_pneumatic_step_is_the_committed_run():
     """docs/architecture.md section 5's native profile of the emergency's step (its table of
     parts, the phrases quoted, the orderings, the whole runs and the fused program's
     profile) is generated from benchmarks/results/bench_idas_rest.json,
-    bench_idas_rest_whole.json and bench_idas_rest_fused.json
+    bench_idas_rest_whole.json, bench_idas_rest_fused.json and bench_idas_rest_ordering.json
     (benchmarks/bench_idas_rest.py --write-docs)."""
     import benchmarks.bench_idas_rest as bench
 
     d = json.loads(bench.RESULTS.read_text())
     whole = json.loads(bench.RESULTS_WHOLE.read_text())["whole"]
     fused = json.loads(bench.RESULTS_FUSED.read_text())
+    orders = json.loads(bench.RESULTS_ORDERING.read_text())
     doc = bench.DOC.read_text()
     assert "### The rest of a step, natively" in doc
     block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
-    assert block.strip() == bench.render_docs(d, whole, fused).strip()
+    assert block.strip() == bench.render_docs(d, whole, fused, orders).strip()
     flat = " ".join(block.split())
-    for row in bench.markdown_rows(d["profile"]) + bench.ordering_rows(d) + bench.whole_rows(
-            whole):
+    for row in (bench.markdown_rows(d["profile"]) + bench.ordering_rows(orders)
+                + bench.whole_rows(whole)):
         assert row in block, row
     for fragment in bench.doc_fragments(d):
         assert fragment in flat, fragment
