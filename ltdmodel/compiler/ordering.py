@@ -8,9 +8,9 @@ reordered by a minimum degree elimination on the structural pattern of ``d ode /
 (symmetrised), whose candidates are only the first :data:`WINDOW` states not yet ordered
 in flatten's order: the band is kept (a state moves a few places at most), and within it
 the states a neighbour reads go after the ones only their own component reads.  On the
-212-vehicle pneumatic train (benchmarks/bench_idas_rest.py, part ``ordering``) this
-takes L + U from 27,833 to about 21,500 non-zeros and a csparse factorisation from about
-500 to 420 us.
+212-vehicle pneumatic train this takes the pattern's L + U from 27,833 to 22,130
+non-zeros and csparse's factorisation by a sixth (benchmarks/bench_idas_rest.py, part
+``ordering``; docs/architecture.md section 5, "The states' order for the sparse LU").
 
 A change of the order changes the arithmetic's rounding only (the same equations, the
 same unknowns).  The algebraic unknowns keep their order, after the states.
