@@ -201,7 +201,7 @@ def test_the_pneumatic_train_is_banded_without_algebraic_unknowns_or_a_head_volu
     assert model.nz == 0
     names = list(model.state_names)
     states, band = LAW_STATES[law]
-    assert [n for n in names if n.startswith("bp1.")] == states
+    assert sorted(n for n in names if n.startswith("bp1.")) == sorted(states)
     A = newton_pattern(model)
     per_col, per_row = np.diff(A.indptr), np.diff(A.tocsr().indptr)
     assert per_col.max() <= band and per_row.max() <= band, (per_col.max(), per_row.max())

@@ -8,6 +8,7 @@ from ltdmodel.components.train.train import Train
 from ltdmodel.components.vehicles.track import Track
 
 import ltdmodel as ltd
+from ltdmodel.compiler import ordering
 
 KMH = 1 / 3.6
 
@@ -22,7 +23,7 @@ def evaluate(model, name, state=None, params=None, t=0.0):
 
 # -- composition ------------------------------------------------------------------------------
 
-def test_from_types_distributed_power():
+def test_from_types_distributed_power(monkeypatch):
     types = ["HXD1"] + ["C80"] * 4 + ["HXD1"] + ["C80"] * 3 + ["HXD1"] + ["C80"] * 2 + ["TAIL"]
     tr = Train.from_types(types, gear="wedge", v0=10.0)
     assert tr.n_vehicles == 12 and tr.has_tail_device
@@ -36,8 +37,12 @@ def test_from_types_distributed_power():
                  "reduction", "t_brake", "reduction_rate"):
         assert name in model.parameter_names
     assert not any(n.endswith(".h1") for n in model.parameter_names)
-    # states in the order vehicles and couplings were added (banded Jacobian)
-    order = [n.split(".")[0] for n in model.state_names]
+    # flatten's order (the state order's window 1) has the states in the order vehicles
+    # and couplings were added (banded Jacobian); the compiled order moves them within it
+    monkeypatch.setattr(ordering, "WINDOW", 1)
+    flat = ltd.compile(tr)
+    assert sorted(flat.state_names) == sorted(model.state_names)
+    order = [n.split(".")[0] for n in flat.state_names]
     # (each coupling right after the vehicle behind it and that vehicle's brake)
     assert order.index("veh1") < order.index("veh2") < order.index("brk2")
     assert order.index("brk2") < order.index("cpl1") < order.index("veh3")
