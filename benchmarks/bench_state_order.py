@@ -191,7 +191,10 @@ RUNS = (("bench_state_order", "the whole stops, both orders alternated, 2 thread
         ("bench_state_order_window", "the first 20 s, both orders alternated, 1 thread "
          "(`LTDMODEL_THREADS=1 ... --window 20 --rounds 3`: the cleanest CPU per step)"),
         ("bench_state_order_bdf2", "the whole emergency in the LU order with "
-         "`max_multistep_order` 2, 2 threads (`--orders '' --settings ...`)"))
+         "`max_multistep_order` 2, 2 threads (`--orders '' --settings ...`)"),
+        ("bench_state_order_quiet", "the whole emergency, both orders and "
+         "`max_multistep_order` 2 in the LU order alternated, 2 threads, at the session's "
+         "lowest load (`--cases emergency --rounds 2 --settings ...`)"))
 #: s: the times of the step counts the docs' block quotes
 QUOTED_TIMES = (20.0, 24.0, 36.0, 48.0)
 
