@@ -35,7 +35,12 @@ of the process in the same library) runs alone.  The number of threads is set at
 by ``NAME_set_threads`` (``ltdmodel.codegen.library`` calls it with ``LTDMODEL_THREADS``):
 not part of the library or its cache key.
 
-The kernels are written one C file per template, so gcc compiles them in parallel.
+Each kernel is a C file of its own, named by a hash of its C (:func:`kernel_name`), and
+its group's index table is laid out by block (:func:`block_major`), so the C of a
+template's kernel does not depend on its group's size: gcc compiles the files in
+parallel, and ``ltdmodel.codegen.library`` keeps each compiled kernel in a cache by its C
+and flags, so that a new train made of templates compiled before compiles only its
+dispatch file (the pool, the tables, the chain program).
 """
 
 import re
@@ -77,7 +82,7 @@ class FusedGroup:
     n_val: int  # Jacobian values stored in A after them (valjac; else 0)
     base: int
     a_offset: int
-    gather: np.ndarray  # (n_in, lanes) W positions, padded with the last instance
+    gather: np.ndarray  # (n_in, lanes padded to BLOCK) W positions, the last instance's
     uniform: list  # inputs read from the thread's first lane
     level: int
     cost: float  # instructions x lanes, for the schedule
@@ -98,7 +103,8 @@ def _groups(model, program, jacobian):
         except kernels.Unsupported as err:
             raise NotFused(str(err)) from None
         n_val = g.jacobian_template(var)[1].nnz() if var else 0
-        gather = np.hstack([g.gather, np.repeat(g.gather[:, -1:], lanes - g.n, axis=1)])
+        padded = -(-lanes // BLOCK) * BLOCK  # whole blocks: the table's layout (block_major)
+        gather = np.hstack([g.gather, np.repeat(g.gather[:, -1:], padded - g.n, axis=1)])
         uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
         out.append(FusedGroup(gi, f, g.n, lanes, g.n_out, n_val, g.base, a_offset, gather,
                               uniform, g.level, float(f.n_instructions() * lanes)))
@@ -134,10 +140,11 @@ def _chunks(lo, hi, n, step=1):
 
 def phases(groups, levels, chain=None):
     """The fused program's work as phases of tasks (rows kind, a, b, c): one phase per
-    level of :data:`GROUP` tasks (group a's lanes b to c, in ranges of whole multiples of
-    LANES), then for the Jacobian (``chain``: the program's ``ptr``, its row bounds by
-    level or None, the four blocks' sizes) one phase per level of :data:`CHAIN` tasks (the
-    chain program's rows b to c) and one of :data:`COPY` tasks (block a's entries b to c).
+    level of :data:`GROUP` tasks (group a's lanes b to c, b a multiple of :data:`BLOCK`:
+    the index table is by block, :func:`block_major`), then for the Jacobian (``chain``:
+    the program's ``ptr``, its row bounds by level or None, the four blocks' sizes) one
+    phase per level of :data:`CHAIN` tasks (the chain program's rows b to c) and one of
+    :data:`COPY` tasks (block a's entries b to c).
     A phase's tasks may run on either thread in any order (they write apart and read only
     earlier phases); about :data:`TASKS_PER_PHASE` of them, largest first, so that two
     threads share a phase evenly, and one thread alone does all when the other is late."""
@@ -151,7 +158,7 @@ def phases(groups, levels, chain=None):
         tasks = []
         for row, g in members:
             n = round(TASKS_PER_PHASE * g.cost / total)
-            for a, b in _chunks(0, g.lanes, n, kernels.LANES):
+            for a, b in _chunks(0, g.lanes, n, BLOCK):  # tasks of whole blocks
                 tasks.append((g.cost * (b - a) / g.lanes, (GROUP, row, a, b)))
         out.append([t for _, t in sorted(tasks, key=lambda t: -t[0])])
     if chain is not None:
@@ -386,13 +393,15 @@ static void LTDP_group(const LTDP_group_t* g, casadi_real* W, casadi_real* A,
                        casadi_real* buf, casadi_int c0, casadi_int c1) {
   casadi_real* out = buf + g->n_in * LTDP_BLOCK;
   casadi_int b, k, c, r, cnt, ce;
-  for (b = c0; b < c1; b += LTDP_BLOCK) {
+  const int* Gb;
+  for (b = c0; b < c1; b += LTDP_BLOCK) {  /* c0: a multiple of BLOCK */
     cnt = c1 - b < LTDP_BLOCK ? c1 - b : LTDP_BLOCK;
+    Gb = g->gather + (b / LTDP_BLOCK) * g->n_in * LTDP_BLOCK;  /* the block's table */
     if (g->direct) {
-      g->direct(W, g->gather + b, out, cnt);
+      g->direct(W, Gb, out, cnt);
     } else {
       for (k = 0; k < g->n_in; ++k) {
-        const int* G = g->gather + k * g->lanes + b;
+        const int* G = Gb + k * LTDP_BLOCK;
         casadi_real* d = buf + k * LTDP_BLOCK;
         for (c = 0; c < cnt; ++c) d[c] = W[G[c]];
       }
@@ -480,7 +489,10 @@ typedef struct {
 } LTDP_job;
 """
 
-_KERNEL = """
+#: hidden: a kernel binds to its own library's copy (two libraries of one process may have
+#: the same kernel under the same name)
+_HIDDEN = '__attribute__((visibility("hidden")))'
+_KERNEL = _HIDDEN + """
 void {name}({inputs}, casadi_real* restrict y, casadi_int n) {{
   /* n lanes (a multiple of LANES) of a block, counted so that gcc sees a multiple of the
      vector width: no scalar remainder, whose maths would round differently */
@@ -505,14 +517,32 @@ def source_version():
     return hashlib.sha256((_HEAD + _POOL + _KERNEL + str(BLOCK)).encode()).hexdigest()[:16]
 
 
-def _direct(line, lanes):
+def _direct(line):
     """A kernel's statement reading input j of lane c from the block buffer
-    (``x[j*BLOCK + c]``) as one reading W through the group's index array (``W[G[j*lanes +
-    c]]``, G at the block's first lane)."""
+    (``x[j*BLOCK + c]``) as one reading W through the group's index table (``W[G[j*BLOCK +
+    c]]``, G the block's table, :func:`block_major`): the same offsets whatever the
+    group's size, so a template's kernel is the same C in every train."""
     m = re.fullmatch(r"(w\d+) = x\[(\d+) \+ c\];", line)
     if not m:
         return line
-    return f"{m.group(1)} = W[G[{int(m.group(2)) // BLOCK * lanes} + c]];"
+    return f"{m.group(1)} = W[G[{m.group(2)} + c]];"
+
+
+def block_major(gather):
+    """The index table of a group as the C reads it: block after block of BLOCK lanes,
+    in each the rows of its inputs (``gather``: (inputs, lanes), lanes a multiple of
+    BLOCK)."""
+    n_in, n = gather.shape
+    return gather.reshape(n_in, n // BLOCK, BLOCK).transpose(1, 0, 2).ravel()
+
+
+def kernel_name(text):
+    """A kernel's name from its C (written with ``{kernel}`` for its name): a hash of it,
+    so that a template's kernel has the same name, and its object file the same cache
+    entry, in every train (ltdmodel.codegen.library caches compiled kernels by it)."""
+    import hashlib
+
+    return "ltdk_" + hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
 def _interface(name, ins, outs, work, jac=None):
@@ -560,6 +590,7 @@ class Program:
     """The fused program's C files and what the library needs to know of them."""
 
     files: dict  # file name -> C source
+    kinds: dict  # file name -> "res", "jac" (a kernel's, named by its C) or "dispatch"
     residual: str  # external names
     jacobian: str
     set_threads: str
@@ -569,7 +600,8 @@ def program(model, jacobian_program, name):
     """The fused residual ``NAME_res(t, x, z, p) -> (ode, alg)`` and Jacobian
     ``NAME_jac(t, x, z, p) -> (ode/x, alg/x, ode/z, alg/z)`` of ``model`` (scaled as
     :meth:`Model.dae`; ``jacobian_program``: its :class:`JacobianProgram`) as C files:
-    one per template's kernels and one of the dispatch (pool, gathers, chain).  Raises
+    one per kernel (a template's residual, and its outputs and Jacobian values if it has
+    a derivative) and one of the dispatch (pool, index tables, chain).  Raises
     :class:`NotFused` when a template has no kernel."""
     gd = model.grouped
     jp = jacobian_program
@@ -577,10 +609,8 @@ def program(model, jacobian_program, name):
     nx, nz, np_ = gd.nx, gd.nz, gd.np
     levels = sorted({g.level for g in gd.groups})
     funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
-    files, decls = {}, []
+    files, kinds, decls, names = {}, {}, {}, {}
     for fr, fj in zip(funcs["res"], funcs["jac"]):
-        gi = fr.index
-        parts = [kernels.PRELUDE, kernels.declarations()]
         for kind, fg in (("res", fr), ("jac", fj)):
             if kind == "jac" and fg.f is fr.f:
                 continue  # no derivative: the residual's kernel
@@ -591,14 +621,20 @@ def program(model, jacobian_program, name):
             inputs = _BUFFERED
             if kind == "res":  # the residual's inputs read from W in the loop (DIRECT)
                 inputs = _DIRECT
-                lines = [_direct(ln, fg.lanes) for ln in lines]
-            kname = f"{name}_k{gi}_{kind}"
-            parts.append(_KERNEL.format(name=kname, decl=decl, lanes=kernels.LANES,
-                                        inputs=inputs, stmts="\n      ".join(lines)))
-            decls.append(f"void {kname}({inputs}, casadi_real* restrict y, casadi_int n);\n")
-        files[f"{name}_k{gi}.c"] = "".join(parts)
+                lines = [_direct(ln) for ln in lines]
+            # one file per kernel, named by its C: compiled in parallel, and the same
+            # template in another train is the same file (no group size in it)
+            text = kernels.PRELUDE + kernels.declarations() + _KERNEL.format(
+                name="{kernel}", decl=decl, lanes=kernels.LANES, inputs=inputs,
+                stmts="\n      ".join(lines))
+            kname = f"{kernel_name(text)}_{kind}"
+            files[f"{kname}.c"] = text.replace("{kernel}", kname)
+            kinds[f"{kname}.c"] = kind
+            names[fg.index, kind] = kname
+            decls[kname] = (f"{_HIDDEN} void {kname}({inputs}, casadi_real* restrict y, "
+                            "casadi_int n);\n")
 
-    out = [_HEAD.replace("{block}", str(BLOCK)), "".join(decls)]
+    out = [_HEAD.replace("{block}", str(BLOCK)), "".join(decls.values())]
     arr, ca_ = kernels.c_array, kernels.c_const
     out += [arr("casadi_real", "LTDP_nom", nom, ca_),
             arr("casadi_real", "LTDP_inv", 1.0 / nom, ca_),
@@ -611,7 +647,7 @@ def program(model, jacobian_program, name):
             arr("casadi_real", "LTDP_cval", cval if cval.size else np.zeros(1), ca_),
             f"#define LTDP_ncgroup {cpos.size}\n"]
     for g in funcs["res"]:
-        out.append(arr("int", f"LTDP_G{g.index}", g.gather.ravel(order="C")))
+        out.append(arr("int", f"LTDP_G{g.index}", block_major(g.gather)))
     # the chain program (kernels.chain_source's, its rows by level)
     out += [arr("casadi_real", "LTDP_bstart", jp.start, ca_), arr("int", "LTDP_ptr", jp.ptr),
             arr("int", "LTDP_ia", jp.ia), arr("int", "LTDP_ib", jp.ib),
@@ -628,9 +664,8 @@ def program(model, jacobian_program, name):
         size = _buffer(groups)
         rows = []
         for g in groups:
-            kname = f"{name}_k{g.index}_{kind}"
-            if kind == "jac" and g.f is res_f[g.index]:
-                kname = f"{name}_k{g.index}_res"
+            kname = names[g.index, "res" if kind == "res" or g.f is res_f[g.index]
+                          else "jac"]
             pair = f"0, {kname}" if kname.endswith("_res") else f"{kname}, 0"
             rows.append(f"  {{{pair}, {g.n}, {g.lanes}, {g.gather.shape[0]}, {g.n_out}, "
                         f"{g.n_val}, {g.base}, {g.a_offset}, LTDP_G{g.index}}}")
@@ -686,4 +721,5 @@ def program(model, jacobian_program, name):
 }}
 """)
     files[f"{name}_fused.c"] = "".join(out).replace("LTDP_", f"{name}_")
-    return Program(files, res_name, jac_name, f"{name}_set_threads")
+    kinds[f"{name}_fused.c"] = "dispatch"
+    return Program(files, kinds, res_name, jac_name, f"{name}_set_threads")

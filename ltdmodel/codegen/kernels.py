@@ -326,18 +326,23 @@ def vector_flags(compiler="gcc"):
     return chosen
 
 
+def compiler_identity(compiler):
+    """What names the compiler's executable: its path, size and time (a compiler upgraded
+    in place is another one)."""
+    path = shutil.which(compiler) or compiler
+    try:
+        st = os.stat(path)
+        return (os.path.realpath(path), st.st_size, st.st_mtime_ns)
+    except OSError:
+        return (path,)
+
+
 def _probe_record(compiler):
     """The file of the probe's result in the cache folder, named by what decides it: the
     compiler's executable (its path, size and time), the CPU's AVX2, the C library's
     version, the kernels' flags and maths functions."""
-    path = shutil.which(compiler) or compiler
-    try:
-        st = os.stat(path)
-        exe = (os.path.realpath(path), st.st_size, st.st_mtime_ns)
-    except OSError:
-        exe = (path,)
-    ident = (PROBE_VERSION, exe, _cpu_has("avx2"), platform.libc_ver(), KERNEL_FLAGS,
-             VECTOR_MATHS)
+    ident = (PROBE_VERSION, compiler_identity(compiler), _cpu_has("avx2"),
+             platform.libc_ver(), KERNEL_FLAGS, VECTOR_MATHS)
     return cache_dir() / f"probe_{hashlib.sha256(repr(ident).encode()).hexdigest()[:16]}.json"
 
 

@@ -59,13 +59,30 @@ from ltdmodel import config
 from ltdmodel.config import CHUNK, FLAGS, GROUPED_FLAGS, SENSITIVITY_FLAGS, cache_dir
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 13
+LAYOUT = 14
+#: the optimisation level of each kind of C file of the fused program (its kernels'
+#: residual and Jacobian files, its dispatch file), replacing GROUPED_FLAGS' -O: part of
+#: the cache key (benchmarks/bench_build_cold.py measured what each costs and gives)
+FUSED_LEVELS = (("res", "-O2"), ("jac", "-O2"), ("dispatch", "-O2"))
+#: the folder of the compiled kernels (object files by their C and flags), beside the
+#: libraries
+KERNEL_STORE = "kernels"
 #: version of the sensitivity libraries' layout, part of their cache key
 SENSITIVITY_LAYOUT = 8
 
-#: counters for tests and benchmarks: compiler invocations, cache hits, failures
+#: counters for tests and benchmarks: compiler invocations, cache hits, failures; ``gcc``:
+#: one row per compiler run of this process (file, bytes, wall s, CPU s of the child), and
+#: ``c_phases``: the C phase's parts (s), for benchmarks/bench_build_cold.py
 stats = {"compiles": 0, "cache_hits": 0, "failures": 0, "compile_time": 0.0,
-         "kernel_compile_time": 0.0}
+         "kernel_compile_time": 0.0, "gcc": [], "c_phases": {}, "kernels_stored": 0,
+         "kernels_found": 0}
+
+
+def _clock(part, t0):
+    """Add the time since ``t0`` to ``stats["c_phases"][part]``; returns now."""
+    now = time.perf_counter()
+    stats["c_phases"][part] = stats["c_phases"].get(part, 0.0) + now - t0
+    return now
 
 _IN = ["t", "x", "z", "p", "u"]
 #: the generated functions whose Jacobian sparsity the library carries
@@ -157,27 +174,55 @@ def _failure(compiler, proc):
                                                              "no output")
 
 
-def _compile_parallel(compiler, flags, sources):
-    """Object files of the C ``sources``, compiled as many at a time as there are CPUs;
-    raises :class:`CompileFailed` with the compiler's message."""
-    pending, running, objects = list(sources), [], []
+def _compile_parallel(compiler, flags, sources, flags_of=None):
+    """Object files of the C ``sources``, compiled as many at a time as there are CPUs,
+    the largest first (so that the last run to end is a small one); ``flags_of``: a
+    source's own flags instead of ``flags``.  Raises :class:`CompileFailed` with the
+    compiler's message.  Each run's wall and CPU time go to ``stats["gcc"]``."""
+    objects = [src[:-2] + ".o" for src in sources]
+    pending = sorted(zip(sources, objects), key=lambda so: -os.path.getsize(so[0]))
+    running = []  # (process, source, its output's file, start)
     width = max(1, os.cpu_count() or 1)
-    while pending or running:
-        while pending and len(running) < width:
-            src = pending.pop(0)
-            obj = src[:-2] + ".o"
-            objects.append(obj)
-            running.append(subprocess.Popen([compiler, *flags, "-fPIC", "-c", src, "-o", obj],
-                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                            text=True))
-        proc = running.pop(0)
-        out, err = proc.communicate()
-        if proc.returncode != 0:
-            for p in running:
-                p.kill()
-            raise CompileFailed(_failure(compiler, subprocess.CompletedProcess(
-                proc.args, proc.returncode, out, err)))
+    try:
+        while pending or running:
+            while pending and len(running) < width:
+                src, obj = pending.pop(0)
+                own = (flags_of or {}).get(src, flags)
+                log = open(src + ".log", "w+")  # noqa: SIM115 - closed when it ends
+                proc = subprocess.Popen([compiler, *own, "-fPIC", "-c", src, "-o", obj],
+                                        stdout=log, stderr=subprocess.STDOUT)
+                running.append((proc, src, log, time.perf_counter()))
+            _reap(compiler, running)
+    finally:
+        for proc, _, log, _ in running:
+            proc.kill()
+            proc.wait()
+            log.close()
     return objects
+
+
+def _reap(compiler, running):
+    """Wait until a compiler run of ``running`` ends (polled: waiting for any child would
+    reap other parts' children), record it in ``stats["gcc"]`` and remove it; raises
+    :class:`CompileFailed` if it failed."""
+    k = 0
+    while True:
+        pid, status, usage = os.wait4(running[k][0].pid, os.WNOHANG)
+        if pid:
+            break
+        k = (k + 1) % len(running)
+        if not k:
+            time.sleep(0.002)
+    proc, src, log, t0 = running.pop(k)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    stats["gcc"].append((os.path.basename(src), os.path.getsize(src),
+                         time.perf_counter() - t0, usage.ru_utime + usage.ru_stime))
+    log.seek(0)
+    out = log.read()
+    log.close()
+    if proc.returncode != 0:
+        raise CompileFailed(_failure(compiler, subprocess.CompletedProcess(
+            proc.args, proc.returncode, out, "")))
 
 
 def _build(key, functions, compiler, flags, directory):
@@ -202,6 +247,7 @@ def _build(key, functions, compiler, flags, directory):
         directory.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=directory) as tmp:
             fs, objects, libs = functions(tmp)
+            t0 = time.perf_counter()
             # one C file for the Functions, and one of its own for each list among them
             # (large ones, compiled in parallel)
             files = [[f for f in fs if not isinstance(f, list)]]
@@ -218,9 +264,12 @@ def _build(key, functions, compiler, flags, directory):
                 sources.append(cg.generate(tmp + os.sep))
             out = Path(tmp) / lib.name
             stats["compiles"] += 1
+            t0 = _clock("glue C", t0)
             objects = _compile_parallel(compiler, flags, sources) + list(objects)
+            t0 = _clock("glue gcc", t0)
             proc = subprocess.run([compiler, "-shared", *objects, "-o", str(out), *libs],
                                   capture_output=True, text=True)
+            t0 = _clock("link", t0)
             if proc.returncode != 0 or not out.exists():
                 stats["failures"] += 1
                 return None, _failure(compiler, proc)
@@ -233,7 +282,10 @@ def _build(key, functions, compiler, flags, directory):
         return None, f"code generation failed: {str(err).splitlines()[-1][:200]}"
     finally:
         stats["compile_time"] += time.perf_counter() - tb
-    return ca.external("dae", str(lib)), f"compiled {lib} in {time.perf_counter() - tb:.2f} s"
+    t0 = time.perf_counter()
+    f = ca.external("dae", str(lib))
+    _clock("load", t0)
+    return f, f"compiled {lib} in {time.perf_counter() - tb:.2f} s"
 
 
 def _grouped_functions(model, kernel=None, chain=None):
@@ -277,13 +329,17 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     from ltdmodel.codegen import kernels
 
     vec_flags, libs = kernels.vector_flags(compiler)
+    t0 = time.perf_counter()
     program = _program(model)
+    t0 = _clock("chain program", t0)
     if fused and not derivatives:
         from ltdmodel.codegen import fused as fusedmod
 
         try:
+            fp = fusedmod.program(model, program, f"ltd{key}")
+            _clock("kernels C", t0)
             return _fused_functions(model, key, compiler, (*flags, *vec_flags), libs, tmp,
-                                    fusedmod.program(model, program, f"ltd{key}"))
+                                    fp)
         except fusedmod.NotFused:
             pass  # a template without a kernel: the MX graph of the kernels below
     # what the kernels evaluate: every template in daeF; in jacF the templates with a
@@ -334,23 +390,65 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     return fs, objects, libs
 
 
+def level_flags(flags, kind):
+    """``flags`` with the optimisation level of :data:`FUSED_LEVELS` for a fused program's
+    file of ``kind``."""
+    level = dict(FUSED_LEVELS)[kind]
+    return (level, *(f for f in flags if not f.startswith("-O")))
+
+
+def _fused_objects(compiler, flags, fp, tmp):
+    """The object files of the fused program ``fp``: each kernel's from the store of
+    compiled kernels (:data:`KERNEL_STORE` beside the libraries, by a hash of its C, the
+    compiler and the flags) when it is there, else compiled with the dispatch file (in
+    parallel) and put there.  The dispatch file, which has the train's tables, is always
+    compiled."""
+    from ltdmodel.codegen.kernels import compiler_identity
+
+    store = Path(tmp).parent / KERNEL_STORE
+    objects, sources, flags_of, keep = [], [], {}, {}
+    for fname, text in fp.files.items():
+        kind = fp.kinds[fname]
+        own = level_flags(flags, kind)
+        src = str(Path(tmp) / fname)
+        if kind != "dispatch":
+            h = hashlib.sha256(repr((text, own, compiler_identity(compiler))).encode())
+            stored = store / f"{fname[:-2]}_{h.hexdigest()[:16]}.o"
+            if stored.exists():
+                objects.append(str(stored))
+                stats["kernels_found"] += 1
+                continue
+            keep[src[:-2] + ".o"] = stored
+        Path(src).write_text(text)
+        sources.append(src)
+        flags_of[src] = own
+    for obj in _compile_parallel(compiler, flags, sources, flags_of):
+        if obj in keep:
+            try:
+                store.mkdir(exist_ok=True)
+                os.replace(obj, keep[obj])  # atomic: a concurrent build reads all or nothing
+                obj = str(keep[obj])
+                stats["kernels_stored"] += 1
+            except OSError:
+                pass  # a read-only cache: linked from the scratch folder
+        objects.append(obj)
+    return objects
+
+
 def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
     """dae, daeF and jacF calling the fused program ``fp`` (a
     :class:`ltdmodel.codegen.fused.Program`), its C files compiled in parallel into
     objects of ``tmp``: returns (Functions, objects, link libraries)."""
-    sources = []
-    for fname, text in fp.files.items():
-        path = Path(tmp) / fname
-        path.write_text(text)
-        sources.append(str(path))
     libs = (*libs, "-lpthread", "-ldl")
     tk = time.perf_counter()
-    objects = _compile_parallel(compiler, flags, sources)
+    objects = _fused_objects(compiler, flags, fp, tmp)
+    t0 = _clock("kernels gcc", tk)
     so = Path(tmp) / "fused.so"
     proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         raise CompileFailed(_failure(compiler, proc))
+    t0 = _clock("kernels link", t0)
     stats["kernel_compile_time"] += time.perf_counter() - tk
     res, jac = ca.external(fp.residual, str(so)), ca.external(fp.jacobian, str(so))
     t, x, z, p, u = (ca.MX.sym(n, s) for n, s in
@@ -362,6 +460,7 @@ def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
     ode, alg = daeF(*o)
     dae = ca.Function("dae", o, [ode, alg, ca.MX(0, 1), ca.MX(0, 1)], ca.dyn_in(),
                       ca.dyn_out())
+    _clock("glue MX", t0)
     return (dae, daeF, jacF), objects, list(libs)
 
 
@@ -479,16 +578,23 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True, fused=
         elif kernels:
             from ltdmodel.codegen.fused import source_version
             h.update(source_version().encode())
+            h.update(repr(FUSED_LEVELS).encode())
         return h.hexdigest()[:24]
 
-    return model.function(("codegen-key", compiler, tuple(flags), kernels)
-                          + (() if fused or not kernels else ("mx",)), key)
+    return model.function(_key_memo(compiler, flags, kernels, fused), key)
+
+
+def _key_memo(compiler, flags, kernels, fused=True):
+    """Under what the model keeps its :func:`grouped_key`."""
+    return (("codegen-key", compiler, tuple(flags), kernels)
+            + ((FUSED_LEVELS,) if fused and kernels else ())
+            + (() if fused or not kernels else ("mx",)))
 
 
 def restore_key(model, key, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
     """Give ``model`` its :func:`grouped_key` without computing it (a model restored from
     the model cache, ltdmodel.codegen.model_cache, whose key was saved with it)."""
-    model.function(("codegen-key", compiler, tuple(flags), kernels), lambda: key)
+    model.function(_key_memo(compiler, flags, kernels), lambda: key)
 
 
 def library_path(key, directory=None):

@@ -1,0 +1,288 @@
+"""Issue 23's cold build (an empty library cache) of `ltd run full-braking`, taken apart:
+the Python phases, and inside the C phase each compiler run (its file, bytes, wall and CPU
+seconds), what the levers on it would give, and the floor of a compiler run here.
+
+    PYTHONPATH=. python benchmarks/bench_build_cold.py [--cases 212-wedge 212-lookup
+        848-wedge] [--files] [--runtime] [--profile] [--out benchmarks/results/bench_build_cold]
+
+For each case (benchmarks/bench_build.py's trains), in fresh processes as `ltd run` builds:
+
+* ``cold``: an empty ``LTDMODEL_CACHE`` (gcc runs), phase by phase (bench_build.py's
+  phases), the C phase by part (``library.stats["c_phases"]``: the chain program and the
+  fused C text in Python, the kernels' gcc runs, their link, the MX glue's Functions, its C
+  and gcc, the library's link and load) and every gcc run (``library.stats["gcc"]``);
+* ``new train, known templates``: a second train of another size (212 <-> 848 wagons, the
+  same gear) with the cache of the first: what the cache of compiled kernels (by the
+  kernel's C and flags) leaves to compile.  Not cold: its own row.
+
+``--files``: each C file of the fused program of the first case compiled alone, one after
+the other, at -O2, -O1 and -O0 (CPU seconds of the compiler: the machine is shared, CPU
+is what a file costs), and the floor: gcc on an empty file, and a link.
+``--runtime``: the 212-vehicle library at -O2 and at -O1 in one process: daeF and jacF per
+call (interleaved, medians), the whole integration, and whether the states are identical.
+``--profile``: cProfile of the Python phases (train, passes, key) of the first case.
+Each row prints the load average at its start (2 shared cores).  Writes ``OUT.txt`` and
+``OUT.json``.  Not a test.
+"""
+
+import argparse
+import cProfile
+import io
+import json
+import os
+import pstats
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import bench_build
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "benchmarks" / "results" / "bench_build_cold"
+#: the other train of each case, built with the first one's cache: (gear, wagons, locos)
+OTHER = {"212-wedge": ("wedge", 840, 8), "212-lookup": ("lookup", 840, 8),
+         "848-wedge": ("wedge", None, 2)}
+
+lines = []
+
+
+def say(text):
+    print(text, flush=True)
+    lines.append(text)
+
+
+def load():
+    return "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
+
+
+def one_cold(case, other=False):
+    """In this process: bench_build's build of ``case`` (``other``: OTHER's train of it)
+    with the C phase's parts and compiler runs."""
+    from ltdmodel.codegen import library
+
+    if other:
+        bench_build.CASES[case] = OTHER[case]
+    r = bench_build.one_build(case, True, False)
+    r["c_phases"] = dict(library.stats["c_phases"])
+    r["gcc"] = list(library.stats["gcc"])
+    r["compiles"] = library.stats["compiles"]
+    return r
+
+
+def in_process(args, cache):
+    env = dict(os.environ, LTDMODEL_CACHE=str(cache), PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, __file__, *args], env=env, cwd=ROOT,
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def report(case, label, r):
+    ph = r["phases"]
+    say(f"{case} {label}: {r['total']:.2f} s (load {r['load']}), {r['states']} states")
+    say("  " + ", ".join(f"{p} {ph[p]:.2f}" for p in bench_build.PHASES if p in ph))
+    py = sum(v for p, v in ph.items() if p != "C")
+    say(f"  Python phases (all but C) {py:.2f} s; C {ph['C']:.2f} s, of it: "
+        + ", ".join(f"{k} {v:.2f}" for k, v in r["c_phases"].items()))
+    cpu = sum(g[3] for g in r["gcc"])
+    say(f"  {len(r['gcc'])} gcc runs, CPU {cpu:.2f} s in all:")
+    for name, size, wall, c in sorted(r["gcc"], key=lambda g: -g[3]):
+        say(f"    {name:40s} {size / 1e3:8.1f} kB  wall {wall:5.2f} s  CPU {c:5.2f} s")
+
+
+def compile_cpu(compiler, flags, src, obj):
+    """CPU seconds (user + system) of one compiler run, and its wall seconds."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([compiler, *flags, "-fPIC", "-c", str(src), "-o", str(obj)])
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    assert proc.returncode == 0, src
+    return usage.ru_utime + usage.ru_stime, time.perf_counter() - t0
+
+
+def files(case):
+    """Each C file of ``case``'s fused program alone at -O2, -O1, -O0, and the floor."""
+    from ltdmodel.studies.rigs import build_train
+
+    from ltdmodel.codegen import fused, kernels, library
+    from ltdmodel.compiler import compile as ltd_compile
+
+    gear, wagons, locos = bench_build.CASES[case]
+    model = ltd_compile(build_train(gear, wagons, locomotives=locos))
+    key = library.grouped_key(model)
+    fp = fused.program(model, library._program(model), f"ltd{key}")
+    vec, _ = kernels.vector_flags()
+    out = {"files": {}, "floor": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, text in fp.files.items():
+            src = Path(tmp) / name
+            src.write_text(text)
+            row = {"bytes": len(text)}
+            for opt in ("-O2", "-O1", "-O0"):
+                flags = (opt, "-fno-semantic-interposition", *vec)
+                row[opt] = compile_cpu("gcc", flags, src, Path(tmp) / "x.o")
+            out["files"][name.replace(f"ltd{key}", "")] = row
+        empty = Path(tmp) / "empty.c"
+        empty.write_text("int ltd_empty(void) { return 0; }\n")
+        out["floor"]["gcc -O2 of a one-line file"] = compile_cpu(
+            "gcc", ("-O2",), empty, Path(tmp) / "e.o")
+        out["floor"]["gcc -O2 with the kernels' flags"] = compile_cpu(
+            "gcc", ("-O2", *vec), empty, Path(tmp) / "e.o")
+        t0 = time.perf_counter()
+        subprocess.run(["gcc", "-shared", str(Path(tmp) / "e.o"), "-o",
+                        str(Path(tmp) / "e.so")], check=True)
+        out["floor"]["link of it"] = (None, time.perf_counter() - t0)
+    return out
+
+
+def runtime(case, rounds=5):
+    """``case``'s library at -O2 and at -O1 in this process: daeF and jacF per call
+    (interleaved round after round, medians of CPU us), one integration each (CPU s), and
+    whether the two runs' states are bit for bit the same."""
+    import numpy as np
+    from bench_fused import timed_call
+    from ltdmodel.components.train.spec import TOLERANCES
+    from ltdmodel.studies.rigs import build_train
+
+    import ltdmodel as ltd
+    from ltdmodel.codegen import library
+    from ltdmodel.config import GROUPED_FLAGS
+
+    gear, wagons, locos = bench_build.CASES[case]
+    model = ltd.compile(build_train(gear, wagons, locomotives=locos))
+    variants = {"-O2": GROUPED_FLAGS, "-O1": ("-O1", *GROUPED_FLAGS[1:])}
+    t = np.linspace(0.0, 100.0, 10001)
+    out = {"calls": [], "runs": {}}
+    fs = {v: library.grouped_library_functions(model, flags=f) for v, f in variants.items()}
+    library.set_threads(1)  # one thread: the code's own speed
+    xs = model.state_start / model.state_nominal
+    args = [np.array([1.0]), xs, np.zeros(model.nz), model.parameter_vector(), np.zeros(0)]
+    for k in range(rounds):
+        for v, (daeF, jacF) in fs.items():
+            (dc, _), (jc, _) = timed_call(daeF, args, 200), timed_call(jacF, args, 50)
+            out["calls"].append({"round": k, "flags": v, "daeF_cpu_us": dc,
+                                 "jacF_cpu_us": jc, "load": load()})
+    library.set_threads(None)
+    states = {}
+    for v, flags in variants.items():
+        at = load()
+        res = ltd.simulate(model, t, progress=False, codegen={"flags": flags}, **TOLERANCES)
+        states[v] = res.x
+        out["runs"][v] = {"steps": res.stats["nsteps"], "cpu_s": res.cpu_time,
+                          "wall_s": res.wall_time, "load": at}
+    out["identical_states"] = bool(np.array_equal(states["-O2"], states["-O1"]))
+    out["medians"] = {v: {q: float(np.median([r[q] for r in out["calls"] if r["flags"] == v]))
+                          for q in ("daeF_cpu_us", "jacF_cpu_us")} for v in variants}
+    return out
+
+
+def profile(case):
+    """cProfile of ``case``'s Python phases (train, passes, key), the top functions."""
+    from ltdmodel.studies.rigs import build_train
+
+    from ltdmodel.codegen import library
+    from ltdmodel.compiler import PASSES, Compilation
+
+    gear, wagons, locos = bench_build.CASES[case]
+    pr = cProfile.Profile()
+    pr.enable()
+    c = Compilation(build_train(gear, wagons, locomotives=locos))
+    for _, run in PASSES:
+        run(c)
+    library.grouped_key(c.model)
+    c.model.grouped  # noqa: B018 - the grouping pass
+    pr.disable()
+    text = io.StringIO()
+    pstats.Stats(pr, stream=text).sort_stats("tottime").print_stats(25)
+    return text.getvalue()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="+", default=["212-wedge", "212-lookup", "848-wedge"],
+                    choices=tuple(bench_build.CASES))
+    ap.add_argument("--files", action="store_true")
+    ap.add_argument("--runtime", action="store_true")
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--one", nargs=2, metavar=("CASE", "OTHER"), help=argparse.SUPPRESS)
+    ap.add_argument("--files-of", metavar="CASE", help=argparse.SUPPRESS)
+    ap.add_argument("--profile-of", metavar="CASE", help=argparse.SUPPRESS)
+    ap.add_argument("--runtime-of", metavar="CASE", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.one:
+        print(json.dumps(one_cold(args.one[0], args.one[1] == "1")))
+        return
+    if args.files_of:
+        print(json.dumps(files(args.files_of)))
+        return
+    if args.runtime_of:
+        print(json.dumps(runtime(args.runtime_of)))
+        return
+    if args.profile_of:
+        print(json.dumps(profile(args.profile_of)))
+        return
+    say(f"bench_build_cold ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load "
+        f"{load()}; 2 shared cores)")
+    results = {}
+    for case in args.cases:
+        with tempfile.TemporaryDirectory() as cache:
+            runs = {}
+            for label, other in (("cold", "0"), ("new train, known templates", "1")):
+                at = load()
+                runs[label] = in_process(["--one", case, other], cache)
+                runs[label]["load"] = at
+                report(case, label, runs[label])
+        results[case] = runs
+    if args.files:
+        case = args.cases[0]
+        at = load()
+        with tempfile.TemporaryDirectory() as cache:
+            r = in_process(["--files-of", case], cache)
+        r["load"] = at
+        results["files"] = r
+        say(f"\n{case}: each C file compiled alone (CPU s of gcc; load {at} at the start)")
+        say(f"  {'file':22s} {'kB':>7s} {'-O2':>6s} {'-O1':>6s} {'-O0':>6s}")
+        for name, row in r["files"].items():
+            say(f"  {name:22s} {row['bytes'] / 1e3:7.1f} " + " ".join(
+                f"{row[o][0]:6.2f}" for o in ("-O2", "-O1", "-O0")))
+        for o in ("-O2", "-O1", "-O0"):
+            say(f"  all files {o}: CPU {sum(row[o][0] for row in r['files'].values()):.2f} s")
+        for name, (cpu, wall) in r["floor"].items():
+            say(f"  floor: {name}: " + (f"CPU {cpu:.3f} s, " if cpu is not None else "")
+                + f"wall {wall:.3f} s")
+    if args.runtime:
+        case = args.cases[0]
+        at = load()
+        with tempfile.TemporaryDirectory() as cache:
+            r = in_process(["--runtime-of", case], cache)
+        results["runtime"] = r
+        m = r["medians"]
+        say(f"\n{case}: the library at -O2 and at -O1 in one process (load {at} at the "
+            f"start; one thread)")
+        for v in ("-O2", "-O1"):
+            run = r["runs"][v]
+            say(f"  {v}: daeF {m[v]['daeF_cpu_us']:.0f} us, jacF {m[v]['jacF_cpu_us']:.0f} us "
+                f"per call (CPU, medians of {len(r['calls']) // 2} rounds); integration "
+                f"{run['steps']} steps, CPU {run['cpu_s']:.2f} s, wall {run['wall_s']:.2f} s "
+                f"(load {run['load']})")
+        say(f"  -O1 / -O2: daeF {m['-O1']['daeF_cpu_us'] / m['-O2']['daeF_cpu_us']:.2f}, "
+            f"jacF {m['-O1']['jacF_cpu_us'] / m['-O2']['jacF_cpu_us']:.2f}, integration CPU "
+            f"{r['runs']['-O1']['cpu_s'] / r['runs']['-O2']['cpu_s']:.2f}; states identical: "
+            f"{r['identical_states']}")
+    if args.profile:
+        case = args.cases[0]
+        with tempfile.TemporaryDirectory() as cache:
+            text = in_process(["--profile-of", case], cache)
+        results["profile"] = text
+        say(f"\n{case}: cProfile of the Python phases (train, passes, key, grouping)")
+        say(text)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
+    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")
+    print(f"written {args.out}.txt, .json")
+
+
+if __name__ == "__main__":
+    main()
