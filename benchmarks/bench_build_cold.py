@@ -136,10 +136,17 @@ def files(case):
     return out
 
 
+#: the optimisation levels compared by --runtime (library.FUSED_LEVELS: residual kernels,
+#: Jacobian kernels, dispatch file)
+LEVELS = {"all -O2": ("-O2", "-O2", "-O2"), "res -O1": ("-O1", "-O2", "-O2"),
+          "res, dispatch -O1": ("-O1", "-O2", "-O1"), "all -O1": ("-O1", "-O1", "-O1")}
+
+
 def runtime(case, rounds=5):
-    """``case``'s library at -O2 and at -O1 in this process: daeF and jacF per call
-    (interleaved round after round, medians of CPU us), one integration each (CPU s), and
-    whether the two runs' states are bit for bit the same."""
+    """``case``'s library at each of LEVELS in this process (each in a folder of its own,
+    compiled there: the CPU of its gcc runs): daeF and jacF per call on one thread
+    (interleaved round after round, medians of CPU us), one integration each (CPU s),
+    and whether the runs' states are bit for bit the same as the first's."""
     import numpy as np
     from bench_fused import timed_call
     from ltdmodel.components.train.spec import TOLERANCES
@@ -147,33 +154,41 @@ def runtime(case, rounds=5):
 
     import ltdmodel as ltd
     from ltdmodel.codegen import library
-    from ltdmodel.config import GROUPED_FLAGS
 
     gear, wagons, locos = bench_build.CASES[case]
     model = ltd.compile(build_train(gear, wagons, locomotives=locos))
-    variants = {"-O2": GROUPED_FLAGS, "-O1": ("-O1", *GROUPED_FLAGS[1:])}
     t = np.linspace(0.0, 100.0, 10001)
-    out = {"calls": [], "runs": {}}
-    fs = {v: library.grouped_library_functions(model, flags=f) for v, f in variants.items()}
+    out = {"calls": [], "runs": {}, "compile_cpu_s": {}}
+    tmp = tempfile.mkdtemp()
+    fs = {}
+    for v, levels in LEVELS.items():
+        library.FUSED_LEVELS = tuple(zip(("res", "jac", "dispatch"), levels))
+        n = len(library.stats["gcc"])
+        fs[v] = library.grouped_library_functions(model, directory=Path(tmp) / v)
+        out["compile_cpu_s"][v] = sum(g[3] for g in library.stats["gcc"][n:])
     library.set_threads(1)  # one thread: the code's own speed
     xs = model.state_start / model.state_nominal
     args = [np.array([1.0]), xs, np.zeros(model.nz), model.parameter_vector(), np.zeros(0)]
     for k in range(rounds):
         for v, (daeF, jacF) in fs.items():
             (dc, _), (jc, _) = timed_call(daeF, args, 200), timed_call(jacF, args, 50)
-            out["calls"].append({"round": k, "flags": v, "daeF_cpu_us": dc,
+            out["calls"].append({"round": k, "levels": v, "daeF_cpu_us": dc,
                                  "jacF_cpu_us": jc, "load": load()})
     library.set_threads(None)
     states = {}
-    for v, flags in variants.items():
+    for v, levels in LEVELS.items():
+        library.FUSED_LEVELS = tuple(zip(("res", "jac", "dispatch"), levels))
         at = load()
-        res = ltd.simulate(model, t, progress=False, codegen={"flags": flags}, **TOLERANCES)
+        res = ltd.simulate(model, t, progress=False, codegen={"directory": str(Path(tmp) / v)},
+                           **TOLERANCES)
         states[v] = res.x
         out["runs"][v] = {"steps": res.stats["nsteps"], "cpu_s": res.cpu_time,
                           "wall_s": res.wall_time, "load": at}
-    out["identical_states"] = bool(np.array_equal(states["-O2"], states["-O1"]))
-    out["medians"] = {v: {q: float(np.median([r[q] for r in out["calls"] if r["flags"] == v]))
-                          for q in ("daeF_cpu_us", "jacF_cpu_us")} for v in variants}
+    first = next(iter(LEVELS))
+    out["identical_states"] = {v: bool(np.array_equal(states[first], x))
+                               for v, x in states.items()}
+    out["medians"] = {v: {q: float(np.median([r[q] for r in out["calls"] if r["levels"] == v]))
+                          for q in ("daeF_cpu_us", "jacF_cpu_us")} for v in LEVELS}
     return out
 
 
@@ -205,6 +220,8 @@ def main(argv=None):
     ap.add_argument("--files", action="store_true")
     ap.add_argument("--runtime", action="store_true")
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--no-builds", action="store_true",
+                    help="only --files, --runtime, --profile (not the builds' rows)")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--one", nargs=2, metavar=("CASE", "OTHER"), help=argparse.SUPPRESS)
     ap.add_argument("--files-of", metavar="CASE", help=argparse.SUPPRESS)
@@ -226,7 +243,7 @@ def main(argv=None):
     say(f"bench_build_cold ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load "
         f"{load()}; 2 shared cores)")
     results = {}
-    for case in args.cases:
+    for case in [] if args.no_builds else args.cases:
         with tempfile.TemporaryDirectory() as cache:
             runs = {}
             for label, other in (("cold", "0"), ("new train, known templates", "1")):
@@ -258,19 +275,19 @@ def main(argv=None):
         with tempfile.TemporaryDirectory() as cache:
             r = in_process(["--runtime-of", case], cache)
         results["runtime"] = r
-        m = r["medians"]
-        say(f"\n{case}: the library at -O2 and at -O1 in one process (load {at} at the "
-            f"start; one thread)")
-        for v in ("-O2", "-O1"):
+        m, ref = r["medians"], r["medians"][next(iter(LEVELS))]
+        say(f"\n{case}: the library at each optimisation level (residual kernels, Jacobian "
+            f"kernels, dispatch) in one process (load {at} at the start); calls on one "
+            f"thread, CPU us, medians of {len(r['calls']) // len(LEVELS)} interleaved rounds")
+        for v in LEVELS:
             run = r["runs"][v]
-            say(f"  {v}: daeF {m[v]['daeF_cpu_us']:.0f} us, jacF {m[v]['jacF_cpu_us']:.0f} us "
-                f"per call (CPU, medians of {len(r['calls']) // 2} rounds); integration "
+            say(f"  {v:18s} gcc CPU {r['compile_cpu_s'][v]:5.2f} s; daeF "
+                f"{m[v]['daeF_cpu_us']:5.0f} us (x{m[v]['daeF_cpu_us'] / ref['daeF_cpu_us']:.2f})"
+                f", jacF {m[v]['jacF_cpu_us']:5.0f} us "
+                f"(x{m[v]['jacF_cpu_us'] / ref['jacF_cpu_us']:.2f}); integration "
                 f"{run['steps']} steps, CPU {run['cpu_s']:.2f} s, wall {run['wall_s']:.2f} s "
-                f"(load {run['load']})")
-        say(f"  -O1 / -O2: daeF {m['-O1']['daeF_cpu_us'] / m['-O2']['daeF_cpu_us']:.2f}, "
-            f"jacF {m['-O1']['jacF_cpu_us'] / m['-O2']['jacF_cpu_us']:.2f}, integration CPU "
-            f"{r['runs']['-O1']['cpu_s'] / r['runs']['-O2']['cpu_s']:.2f}; states identical: "
-            f"{r['identical_states']}")
+                f"(load {run['load']}); states identical to the first: "
+                f"{r['identical_states'][v]}")
     if args.profile:
         case = args.cases[0]
         with tempfile.TemporaryDirectory() as cache:

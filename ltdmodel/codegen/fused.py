@@ -579,6 +579,43 @@ def _interface(name, ins, outs, work, jac=None):
     return "".join(c)
 
 
+def _names(name, kind, names):
+    """CasADi's ``NAME_name_in`` (``kind`` "in") or ``NAME_name_out``."""
+    cases = "".join(f'    case {k}: return "{n}";\n' for k, n in enumerate(names))
+    return (f"const char* {name}_name_{kind}(casadi_int i) {{\n  switch (i) {{\n{cases}"
+            "    default: return 0;\n  }\n}\n")
+
+
+def _integrator_functions(res_name, jac_name, dense, res_jac, jac_sparsity, work):
+    """``dae``, ``daeF`` and ``jacF`` as CasADi's IDAS interface asks an external oracle
+    for them (ltdmodel.codegen.library's module docstring; inputs t, x, z, p, u, with the
+    oracle's names), calls of the fused residual and Jacobian, with the Jacobian
+    sparsity of ``dae`` and ``daeF`` (without it CasADi takes an external's as dense):
+    the library is this file and the kernels' objects, no MX glue generated and compiled
+    after them."""
+    u = ca.Sparsity.dense(0, 1)
+    ins = [*dense, u]
+    ode_alg = dense[1:3]
+    empty = ca.Sparsity.dense(0, 1)
+    with_u = [[*row, ca.Sparsity(sp.size1(), 0)] for row, sp in zip(res_jac, ode_alg)]
+    dae_jac = with_u + [[ca.Sparsity(0, sp.size1()) for sp in ins]] * 2
+    n_res, n_jac = work
+    c = []
+    for name, call, outs, out_names, jac, n_out, n_w in (
+            ("dae", res_name, [*ode_alg, empty, empty], ("ode", "alg", "quad", "zero"),
+             dae_jac, 4, n_res),
+            ("daeF", res_name, ode_alg, ("ode", "alg"), with_u, 2, n_res),
+            ("jacF", jac_name, jac_sparsity, ("jac_ode_x", "jac_alg_x", "jac_ode_z",
+                                              "jac_alg_z"), None, 4, n_jac)):
+        c.append(_interface(name, ins, outs, (5, n_out, n_w), jac))
+        c.append(_names(name, "in", ("t", "x", "z", "p", "u")))
+        c.append(_names(name, "out", out_names))
+        c.append(f"int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,\n"
+                 f"         casadi_real* w, int mem) {{\n"
+                 f"  return {call}(arg, res, iw, w, mem);\n}}\n")
+    return "".join(c)
+
+
 def _buffer(groups):
     """The size of a thread's block buffer: the largest group's inputs and outputs (with
     its Jacobian values) over BLOCK lanes."""
@@ -698,8 +735,9 @@ def program(model, jacobian_program, name):
     dense = [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(nx, 1), ca.Sparsity.dense(nz, 1),
              ca.Sparsity.dense(np_, 1)]
     res_name, jac_name = f"{name}_res", f"{name}_jac"
+    res_jac = sparsity(model)
     out.append(_interface(res_name, dense, dense[1:3], (4, 2, sum(work["res"][:2])),
-                          sparsity(model)))
+                          res_jac))
     out.append(f"""int {res_name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
            casadi_real* w, int mem) {{
   casadi_int i;
@@ -720,6 +758,8 @@ def program(model, jacobian_program, name):
   return 0;
 }}
 """)
+    out.append(_integrator_functions(res_name, jac_name, dense, res_jac, jp.sparsity,
+                                     (sum(work["res"][:2]), sum(work["jac"]))))
     files[f"{name}_fused.c"] = "".join(out).replace("LTDP_", f"{name}_")
     kinds[f"{name}_fused.c"] = "dispatch"
     return Program(files, kinds, res_name, jac_name, f"{name}_set_threads")

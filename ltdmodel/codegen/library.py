@@ -61,9 +61,12 @@ from ltdmodel.config import CHUNK, FLAGS, GROUPED_FLAGS, SENSITIVITY_FLAGS, cach
 #: version of the generated layout, part of the cache key
 LAYOUT = 14
 #: the optimisation level of each kind of C file of the fused program (its kernels'
-#: residual and Jacobian files, its dispatch file), replacing GROUPED_FLAGS' -O: part of
-#: the cache key (benchmarks/bench_build_cold.py measured what each costs and gives)
-FUSED_LEVELS = (("res", "-O2"), ("jac", "-O2"), ("dispatch", "-O2"))
+#: residual and Jacobian files, its dispatch file), replacing GROUPED_FLAGS' -O; part of
+#: the cache key.  The residual kernels at -O1: the same daeF time and the same values
+#: bit for bit, about a fifth less of gcc's time; the Jacobian kernels and the dispatch
+#: file (the chain program's loop) at -O1 made jacF slower (benchmarks/
+#: bench_build_cold.py --runtime, results/bench_build_cold)
+FUSED_LEVELS = (("res", "-O1"), ("jac", "-O2"), ("dispatch", "-O2"))
 #: the folder of the compiled kernels (object files by their C and flags), beside the
 #: libraries
 KERNEL_STORE = "kernels"
@@ -247,33 +250,14 @@ def _build(key, functions, compiler, flags, directory):
         directory.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=directory) as tmp:
             fs, objects, libs = functions(tmp)
-            t0 = time.perf_counter()
-            # one C file for the Functions, and one of its own for each list among them
-            # (large ones, compiled in parallel)
-            files = [[f for f in fs if not isinstance(f, list)]]
-            files += [f for f in fs if isinstance(f, list)]
-            sources = []
-            for i, group in enumerate(files):
-                cg = ca.CodeGenerator(f"ltd_{key}_{i}.c", {"with_header": False})
-                for f in group:
-                    # the Jacobian sparsity of the oracle and of the functions the
-                    # integrator takes from it goes into the library, or CasADi takes an
-                    # external's as dense: without daeF's, building the integrator of the
-                    # 848-vehicle train took 3.5 s (a dense 3,391 x 8,517 pattern)
-                    cg.add(f, f.name() in _WITH_SPARSITY)
-                sources.append(cg.generate(tmp + os.sep))
-            out = Path(tmp) / lib.name
             stats["compiles"] += 1
-            t0 = _clock("glue C", t0)
-            objects = _compile_parallel(compiler, flags, sources) + list(objects)
-            t0 = _clock("glue gcc", t0)
-            proc = subprocess.run([compiler, "-shared", *objects, "-o", str(out), *libs],
-                                  capture_output=True, text=True)
-            t0 = _clock("link", t0)
-            if proc.returncode != 0 or not out.exists():
-                stats["failures"] += 1
-                return None, _failure(compiler, proc)
-            os.replace(out, lib)  # atomic: concurrent runs never load a partial file
+            if fs is None:  # the library is made: objects[0] (the fused program's)
+                os.replace(objects[0], lib)  # atomic: concurrent runs never load a part
+            else:
+                failed = _glue(key, fs, objects, libs, compiler, flags, tmp, lib)
+                if failed:
+                    stats["failures"] += 1
+                    return None, failed
     except CompileFailed as err:
         stats["failures"] += 1
         return None, str(err)
@@ -286,6 +270,37 @@ def _build(key, functions, compiler, flags, directory):
     f = ca.external("dae", str(lib))
     _clock("load", t0)
     return f, f"compiled {lib} in {time.perf_counter() - tb:.2f} s"
+
+
+def _glue(key, fs, objects, libs, compiler, flags, tmp, lib):
+    """Generate the Functions ``fs`` as C, compile them and link them with ``objects``
+    into ``lib``; None, or what failed."""
+    t0 = time.perf_counter()
+    # one C file for the Functions, and one of its own for each list among them (large
+    # ones, compiled in parallel)
+    files = [[f for f in fs if not isinstance(f, list)]]
+    files += [f for f in fs if isinstance(f, list)]
+    sources = []
+    for i, group in enumerate(files):
+        cg = ca.CodeGenerator(f"ltd_{key}_{i}.c", {"with_header": False})
+        for f in group:
+            # the Jacobian sparsity of the oracle and of the functions the integrator
+            # takes from it goes into the library, or CasADi takes an external's as
+            # dense: without daeF's, building the integrator of the 848-vehicle train took
+            # 3.5 s (a dense 3,391 x 8,517 pattern)
+            cg.add(f, f.name() in _WITH_SPARSITY)
+        sources.append(cg.generate(tmp + os.sep))
+    out = Path(tmp) / lib.name
+    t0 = _clock("glue C", t0)
+    objects = _compile_parallel(compiler, flags, sources) + list(objects)
+    t0 = _clock("glue gcc", t0)
+    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(out), *libs],
+                          capture_output=True, text=True)
+    _clock("link", t0)
+    if proc.returncode != 0 or not out.exists():
+        return _failure(compiler, proc)
+    os.replace(out, lib)  # atomic: concurrent runs never load a partial file
+    return None
 
 
 def _grouped_functions(model, kernel=None, chain=None):
@@ -338,8 +353,7 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
         try:
             fp = fusedmod.program(model, program, f"ltd{key}")
             _clock("kernels C", t0)
-            return _fused_functions(model, key, compiler, (*flags, *vec_flags), libs, tmp,
-                                    fp)
+            return _fused_library(compiler, (*flags, *vec_flags), libs, tmp, fp)
         except fusedmod.NotFused:
             pass  # a template without a kernel: the MX graph of the kernels below
     # what the kernels evaluate: every template in daeF; in jacF the templates with a
@@ -435,10 +449,11 @@ def _fused_objects(compiler, flags, fp, tmp):
     return objects
 
 
-def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
-    """dae, daeF and jacF calling the fused program ``fp`` (a
-    :class:`ltdmodel.codegen.fused.Program`), its C files compiled in parallel into
-    objects of ``tmp``: returns (Functions, objects, link libraries)."""
+def _fused_library(compiler, flags, libs, tmp, fp):
+    """The library of the fused program ``fp`` (a :class:`ltdmodel.codegen.fused.Program`,
+    with dae, daeF and jacF of its own), its C files compiled in parallel (the kernels
+    found in the store of compiled kernels taken from there) and linked in ``tmp``:
+    returns (None, [the library], []) (:func:`_build`: no Functions to generate)."""
     libs = (*libs, "-lpthread", "-ldl")
     tk = time.perf_counter()
     objects = _fused_objects(compiler, flags, fp, tmp)
@@ -448,20 +463,9 @@ def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
                           capture_output=True, text=True)
     if proc.returncode != 0:
         raise CompileFailed(_failure(compiler, proc))
-    t0 = _clock("kernels link", t0)
+    _clock("kernels link", t0)
     stats["kernel_compile_time"] += time.perf_counter() - tk
-    res, jac = ca.external(fp.residual, str(so)), ca.external(fp.jacobian, str(so))
-    t, x, z, p, u = (ca.MX.sym(n, s) for n, s in
-                     zip(_IN, (1, model.nx, model.nz, model.np, 0)))
-    daeF = ca.Function("daeF", [t, x, z, p, u], res(t, x, z, p), _IN, ["ode", "alg"])
-    jacF = ca.Function("jacF", [t, x, z, p, u], jac(t, x, z, p), _IN,
-                       [s.replace(":", "_") for s in _JAC])
-    o = [ca.MX.sym(n, daeF.sparsity_in(k)) for k, n in enumerate(_IN)]
-    ode, alg = daeF(*o)
-    dae = ca.Function("dae", o, [ode, alg, ca.MX(0, 1), ca.MX(0, 1)], ca.dyn_in(),
-                      ca.dyn_out())
-    _clock("glue MX", t0)
-    return (dae, daeF, jacF), objects, list(libs)
+    return None, [str(so)], []
 
 
 def _program(model):
