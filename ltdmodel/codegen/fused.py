@@ -545,15 +545,49 @@ def kernel_name(text):
     return "ltdk_" + hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def _interface(name, ins, outs, work, jac=None):
+class _Data:
+    """The dispatch file's tables as one block of bytes that the assembler puts into its
+    object (``.incbin``), each table a pointer into it: gcc does not parse them as C
+    (1.5 MB of C at 848 vehicles, most of the file), and the values are their bytes."""
+
+    TYPES = {"int": np.int32, "casadi_int": np.int64, "casadi_real": np.float64}
+
+    def __init__(self):
+        self.parts, self.size = [], 0
+
+    def array(self, ctype, name, values):
+        """``#define NAME`` as a pointer to ``values`` (one zero if none) in the block."""
+        a = np.asarray(values, dtype=self.TYPES[ctype]).ravel()
+        a = a if a.size else np.zeros(1, dtype=self.TYPES[ctype])
+        pad = -self.size % 8
+        self.parts.append(bytes(pad))
+        offset = self.size + pad
+        self.parts.append(a.tobytes())
+        self.size = offset + a.nbytes
+        return f"#define {name} ((const {ctype}*)(LTDP_data + {offset}))\n"
+
+    def bytes(self):
+        return b"".join(self.parts)
+
+
+#: the data block in the dispatch file's object (read from LTDP_data.bin beside it)
+_DATA = r"""
+__asm__(".section .rodata\n.balign 64\n.globl LTDP_data\n.hidden LTDP_data\n"
+        ".type LTDP_data, @object\nLTDP_data:\n.incbin \"LTDP_data.bin\"\n.previous\n");
+extern const unsigned char LTDP_data[] __attribute__((visibility("hidden")));
+"""
+
+
+def _interface(name, ins, outs, work, data, jac=None):
     """CasADi's external-function interface of ``name``: its inputs' and outputs'
-    sparsities (``ins``, ``outs``: lists of ca.Sparsity), its work sizes (args, results,
-    reals) and, if given, the Jacobian sparsity of output o with respect to input i at
-    ``jac[o][i]`` (CasADi reads it as ``jac_NAME_sparsity_out(o * n_in + i)``)."""
+    sparsities (``ins``, ``outs``: lists of ca.Sparsity; their tables in ``data``, a
+    :class:`_Data`), its work sizes (args, results, reals) and, if given, the Jacobian
+    sparsity of output o with respect to input i at ``jac[o][i]`` (CasADi reads it as
+    ``jac_NAME_sparsity_out(o * n_in + i)``)."""
     c = []
 
     def table(fn, sps):
-        arrays = "".join(kernels.c_array("casadi_int", f"{fn}_s{k}", sp.compress())
+        arrays = "".join(data.array("casadi_int", f"{fn}_s{k}", sp.compress())
                          for k, sp in enumerate(sps))
         cases = "".join(f"    case {k}: return {fn}_s{k};\n" for k in range(len(sps)))
         return arrays + (f"const casadi_int* {fn}(casadi_int i) {{\n  switch (i) {{\n"
@@ -586,7 +620,7 @@ def _names(name, kind, names):
             "    default: return 0;\n  }\n}\n")
 
 
-def _integrator_functions(res_name, jac_name, dense, res_jac, jac_sparsity, work):
+def _integrator_functions(res_name, jac_name, dense, res_jac, jac_sparsity, work, data):
     """``dae``, ``daeF`` and ``jacF`` as CasADi's IDAS interface asks an external oracle
     for them (ltdmodel.codegen.library's module docstring; inputs t, x, z, p, u, with the
     oracle's names), calls of the fused residual and Jacobian, with the Jacobian
@@ -607,7 +641,7 @@ def _integrator_functions(res_name, jac_name, dense, res_jac, jac_sparsity, work
             ("daeF", res_name, ode_alg, ("ode", "alg"), with_u, 2, n_res),
             ("jacF", jac_name, jac_sparsity, ("jac_ode_x", "jac_alg_x", "jac_ode_z",
                                               "jac_alg_z"), None, 4, n_jac)):
-        c.append(_interface(name, ins, outs, (5, n_out, n_w), jac))
+        c.append(_interface(name, ins, outs, (5, n_out, n_w), data, jac))
         c.append(_names(name, "in", ("t", "x", "z", "p", "u")))
         c.append(_names(name, "out", out_names))
         c.append(f"int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,\n"
@@ -628,6 +662,7 @@ class Program:
 
     files: dict  # file name -> C source
     kinds: dict  # file name -> "res", "jac" (a kernel's, named by its C) or "dispatch"
+    data: dict  # file name -> bytes: the dispatch file's tables (its .incbin)
     residual: str  # external names
     jacobian: str
     set_threads: str
@@ -672,26 +707,28 @@ def program(model, jacobian_program, name):
                             "casadi_int n);\n")
 
     out = [_HEAD.replace("{block}", str(BLOCK)), "".join(decls.values())]
-    arr, ca_ = kernels.c_array, kernels.c_const
-    out += [arr("casadi_real", "LTDP_nom", nom, ca_),
-            arr("casadi_real", "LTDP_inv", 1.0 / nom, ca_),
-            arr("casadi_real", "LTDP_constants", gd.constants, ca_),
+    data = _Data()
+    arr = data.array
+    out.append(_DATA)
+    out += [arr("casadi_real", "LTDP_nom", nom),
+            arr("casadi_real", "LTDP_inv", 1.0 / nom),
+            arr("casadi_real", "LTDP_constants", gd.constants),
             arr("int", "LTDP_ode", gd.ode_index), arr("int", "LTDP_alg", gd.alg_index),
             f"#define LTDP_nx {nx}\n#define LTDP_nz {nz}\n#define LTDP_np {np_}\n"
             f"#define LTDP_nconst {gd.constants.size}\n"]
     cpos, cval = constant_groups(model)
     out += [arr("int", "LTDP_cpos", cpos if cpos.size else np.zeros(1, dtype=int)),
-            arr("casadi_real", "LTDP_cval", cval if cval.size else np.zeros(1), ca_),
+            arr("casadi_real", "LTDP_cval", cval if cval.size else np.zeros(1)),
             f"#define LTDP_ncgroup {cpos.size}\n"]
     for g in funcs["res"]:
         out.append(arr("int", f"LTDP_G{g.index}", block_major(g.gather)))
     # the chain program (kernels.chain_source's, its rows by level)
-    out += [arr("casadi_real", "LTDP_bstart", jp.start, ca_), arr("int", "LTDP_ptr", jp.ptr),
+    out += [arr("casadi_real", "LTDP_bstart", jp.start), arr("int", "LTDP_ptr", jp.ptr),
             arr("int", "LTDP_ia", jp.ia), arr("int", "LTDP_ib", jp.ib),
             f"#define LTDP_n0 {jp.start.size}\n"]
     for k in range(4):
         out += [arr("int", f"LTDP_take{k}", jp.take[k]),
-                arr("casadi_real", f"LTDP_scale{k}", jp.scale[k], ca_)]
+                arr("casadi_real", f"LTDP_scale{k}", jp.scale[k])]
     out.append("static const int* LTDP_take[4] = {LTDP_take0, LTDP_take1, LTDP_take2, "
                "LTDP_take3};\nstatic const casadi_real* LTDP_scale[4] = {LTDP_scale0, "
                "LTDP_scale1, LTDP_scale2, LTDP_scale3};\n")
@@ -736,7 +773,7 @@ def program(model, jacobian_program, name):
              ca.Sparsity.dense(np_, 1)]
     res_name, jac_name = f"{name}_res", f"{name}_jac"
     res_jac = sparsity(model)
-    out.append(_interface(res_name, dense, dense[1:3], (4, 2, sum(work["res"][:2])),
+    out.append(_interface(res_name, dense, dense[1:3], (4, 2, sum(work["res"][:2])), data,
                           res_jac))
     out.append(f"""int {res_name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
            casadi_real* w, int mem) {{
@@ -748,7 +785,7 @@ def program(model, jacobian_program, name):
   return 0;
 }}
 """)
-    out.append(_interface(jac_name, dense, jp.sparsity, (4, 4, sum(work["jac"]))))
+    out.append(_interface(jac_name, dense, jp.sparsity, (4, 4, sum(work["jac"])), data))
     out.append(f"""int {jac_name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
            casadi_real* w, int mem) {{
   casadi_int i;
@@ -759,7 +796,8 @@ def program(model, jacobian_program, name):
 }}
 """)
     out.append(_integrator_functions(res_name, jac_name, dense, res_jac, jp.sparsity,
-                                     (sum(work["res"][:2]), sum(work["jac"]))))
+                                     (sum(work["res"][:2]), sum(work["jac"])), data))
     files[f"{name}_fused.c"] = "".join(out).replace("LTDP_", f"{name}_")
     kinds[f"{name}_fused.c"] = "dispatch"
-    return Program(files, kinds, res_name, jac_name, f"{name}_set_threads")
+    return Program(files, kinds, {f"{name}_data.bin": data.bytes()}, res_name, jac_name,
+                   f"{name}_set_threads")

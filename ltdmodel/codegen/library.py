@@ -192,8 +192,11 @@ def _compile_parallel(compiler, flags, sources, flags_of=None):
                 src, obj = pending.pop(0)
                 own = (flags_of or {}).get(src, flags)
                 log = open(src + ".log", "w+")  # noqa: SIM115 - closed when it ends
-                proc = subprocess.Popen([compiler, *own, "-fPIC", "-c", src, "-o", obj],
-                                        stdout=log, stderr=subprocess.STDOUT)
+                # in the source's folder: the files it includes by name (.incbin) are there
+                proc = subprocess.Popen([compiler, *own, "-fPIC", "-c", os.path.abspath(src),
+                                         "-o", os.path.abspath(obj)],
+                                        stdout=log, stderr=subprocess.STDOUT,
+                                        cwd=os.path.dirname(os.path.abspath(src)))
                 running.append((proc, src, log, time.perf_counter()))
             _reap(compiler, running)
     finally:
@@ -421,6 +424,8 @@ def _fused_objects(compiler, flags, fp, tmp):
 
     store = Path(tmp).parent / KERNEL_STORE
     objects, sources, flags_of, keep = [], [], {}, {}
+    for fname, data in fp.data.items():  # the dispatch file's tables (its .incbin)
+        (Path(tmp) / fname).write_bytes(data)
     for fname, text in fp.files.items():
         kind = fp.kinds[fname]
         own = level_flags(flags, kind)
