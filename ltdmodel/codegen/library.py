@@ -461,14 +461,21 @@ def _fused_library(compiler, flags, libs, tmp, fp):
     returns (None, [the library], []) (:func:`_build`: no Functions to generate)."""
     libs = (*libs, "-lpthread", "-ldl")
     tk = time.perf_counter()
-    objects = _fused_objects(compiler, flags, fp, tmp)
-    t0 = _clock("kernels gcc", tk)
-    so = Path(tmp) / "fused.so"
-    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise CompileFailed(_failure(compiler, proc))
-    _clock("kernels link", t0)
+    store = Path(tmp).parent / KERNEL_STORE
+    for attempt in (0, 1):
+        objects = _fused_objects(compiler, flags, fp, tmp)
+        t0 = _clock("kernels gcc", tk)
+        so = Path(tmp) / "fused.so"
+        proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
+                              capture_output=True, text=True)
+        _clock("kernels link", t0)
+        if proc.returncode == 0:
+            break
+        stored = [o for o in objects if Path(o).parent == store]
+        if attempt or not stored:
+            raise CompileFailed(_failure(compiler, proc))
+        for o in stored:  # a damaged stored kernel: compiled again, once
+            Path(o).unlink(missing_ok=True)
     stats["kernel_compile_time"] += time.perf_counter() - tk
     return None, [str(so)], []
 
