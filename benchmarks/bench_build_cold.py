@@ -37,7 +37,10 @@ import tempfile
 import time
 from pathlib import Path
 
-import bench_build
+try:
+    import bench_build
+except ImportError:  # imported as benchmarks.bench_build_cold (tests/docs)
+    from benchmarks import bench_build
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results" / "bench_build_cold"
@@ -66,8 +69,11 @@ def one_cold(case, other=False):
         bench_build.CASES[case] = OTHER[case]
     r = bench_build.one_build(case, True, False)
     r["c_phases"] = dict(library.stats["c_phases"])
-    r["gcc"] = list(library.stats["gcc"])
-    r["compiles"] = library.stats["compiles"]
+    labels = library.stats["labels"]
+    r["gcc"] = [(labels.get(name, name), *rest) for name, *rest in library.stats["gcc"]]
+    r["kernels_found"] = library.stats["kernels_found"]
+    _, wagons, locos = bench_build.CASES[case]
+    r["vehicles"] = (wagons or 210) + locos
     return r
 
 
@@ -86,15 +92,17 @@ def report(case, label, r):
     say(f"  Python phases (all but C) {py:.2f} s; C {ph['C']:.2f} s, of it: "
         + ", ".join(f"{k} {v:.2f}" for k, v in r["c_phases"].items()))
     cpu = sum(g[3] for g in r["gcc"])
-    say(f"  {len(r['gcc'])} gcc runs, CPU {cpu:.2f} s in all:")
+    say(f"  {len(r['gcc'])} gcc runs, CPU {cpu:.2f} s in all ({r['kernels_found']} kernels "
+        "found in the store):")
     for name, size, wall, c in sorted(r["gcc"], key=lambda g: -g[3]):
-        say(f"    {name:40s} {size / 1e3:8.1f} kB  wall {wall:5.2f} s  CPU {c:5.2f} s")
+        say(f"    {name:28s} {size / 1e3:7.1f} kB  wall {wall:5.2f} s  CPU {c:5.2f} s")
 
 
 def compile_cpu(compiler, flags, src, obj):
     """CPU seconds (user + system) of one compiler run, and its wall seconds."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen([compiler, *flags, "-fPIC", "-c", str(src), "-o", str(obj)])
+    proc = subprocess.Popen([compiler, *flags, "-fPIC", "-c", str(src), "-o", str(obj)],
+                            cwd=Path(src).parent)
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
     assert proc.returncode == 0, src
@@ -115,6 +123,8 @@ def files(case):
     vec, _ = kernels.vector_flags()
     out = {"files": {}, "floor": {}}
     with tempfile.TemporaryDirectory() as tmp:
+        for name, data in fp.data.items():
+            (Path(tmp) / name).write_bytes(data)
         for name, text in fp.files.items():
             src = Path(tmp) / name
             src.write_text(text)
@@ -122,7 +132,8 @@ def files(case):
             for opt in ("-O2", "-O1", "-O0"):
                 flags = (opt, "-fno-semantic-interposition", *vec)
                 row[opt] = compile_cpu("gcc", flags, src, Path(tmp) / "x.o")
-            out["files"][name.replace(f"ltd{key}", "")] = row
+            out["files"][fp.labels[name]] = row
+        out["data_bytes"] = sum(len(d) for d in fp.data.values())
         empty = Path(tmp) / "empty.c"
         empty.write_text("int ltd_empty(void) { return 0; }\n")
         out["floor"]["gcc -O2 of a one-line file"] = compile_cpu(
@@ -213,6 +224,92 @@ def profile(case):
     return text.getvalue()
 
 
+DOC = ROOT / "docs" / "architecture.md"
+BEGIN, END = "<!-- bench_build_cold:begin -->", "<!-- bench_build_cold:end -->"
+#: results' entries that are not cases
+EXTRAS = ("files", "runtime", "profile")
+NEW = "new train, known templates"
+
+
+def python_s(r):
+    """The build's Python phases (all but the C phase), s."""
+    return sum(v for p, v in r["phases"].items() if p != "C")
+
+
+def gcc_cpu(r):
+    return sum(g[3] for g in r["gcc"])
+
+
+def render(results):
+    """The markdown block of docs/architecture.md (``--write-docs``) from the results."""
+    out = ["| case | build | total (s) | Python phases (s) | C (s) | gcc runs | gcc CPU (s) "
+           "| largest (gcc CPU s) | load |", "|---" * 9 + "|"]
+    for case, runs in results.items():
+        if case in EXTRAS:
+            continue
+        for label, r in runs.items():
+            top = ", ".join(f"{n} {c:.2f}" for n, _, _, c in
+                            sorted(r["gcc"], key=lambda g: -g[3])[:2])
+            name = label if label == "cold" else (
+                f"{NEW} ({r['vehicles']} vehicles, after the cold build)")
+            out.append(f"| {case} | {name} | {r['total']:.2f} | {python_s(r):.2f} | "
+                       f"{r['phases']['C']:.2f} | {len(r['gcc'])} | {gcc_cpu(r):.2f} | {top} "
+                       f"| {r['load'].split()[0]} |")
+    out.append("")
+    for case, runs in results.items():
+        if case in EXTRAS:
+            continue
+        cold, new = runs["cold"], runs[NEW]
+        ph = cold["phases"]
+        out.append(
+            f"* {case} cold: Python {python_s(cold):.2f} s (train {ph['train']:.2f}, passes "
+            f"{sum(ph[p] for p in bench_build.PHASES[1:7]):.2f}, grouping "
+            f"{ph['grouping']:.2f}, key {ph['key']:.2f}, integrator {ph['integrator']:.2f}) "
+            f"and C {ph['C']:.2f} s, whose gcc runs took {gcc_cpu(cold):.2f} s of CPU: on "
+            f"two idle cores at least {gcc_cpu(cold) / 2:.2f} s. The {new['vehicles']}-vehicle "
+            f"train after it (its templates' kernels in the store: {new['kernels_found']} "
+            f"found) compiled {len(new['gcc'])} files in {gcc_cpu(new):.2f} s of CPU.")
+    f = results.get("files")
+    if f:
+        out += ["", f"Each C file of the first case's fused program compiled alone (gcc CPU s, "
+                f"load {f['load'].split()[0]}; its tables {f['data_bytes'] / 1e3:.0f} kB of "
+                "bytes beside the dispatch file):", "",
+                "| file | kB | -O2 | -O1 | -O0 |", "|---|---|---|---|---|"]
+        for name, row in f["files"].items():
+            out.append(f"| {name} | {row['bytes'] / 1e3:.1f} | " + " | ".join(
+                f"{row[o][0]:.2f}" for o in ("-O2", "-O1", "-O0")) + " |")
+        out.append("| all | | " + " | ".join(
+            f"{sum(row[o][0] for row in f['files'].values()):.2f}"
+            for o in ("-O2", "-O1", "-O0")) + " |")
+        floor = f["floor"]["gcc -O2 with the kernels' flags"]
+        out += ["", f"The floor of one gcc run here: {floor[0]:.3f} s of CPU "
+                f"({floor[1]:.3f} s wall) for a one-line file with the kernels' flags; a "
+                f"link {f['floor']['link of it'][1]:.3f} s."]
+    r = results.get("runtime")
+    if r:
+        m, ref = r["medians"], r["medians"][next(iter(LEVELS))]
+        out += ["", "The optimisation levels (residual kernels, Jacobian kernels, dispatch), "
+                "one process, calls on one thread (CPU us, medians of interleaved rounds):",
+                "", "| levels | gcc CPU (s) | daeF (us) | jacF (us) | integration CPU (s) "
+                "| states identical |", "|---|---|---|---|---|---|"]
+        for v in r["medians"]:
+            out.append(f"| {v} | {r['compile_cpu_s'][v]:.2f} | {m[v]['daeF_cpu_us']:.0f} "
+                       f"(x{m[v]['daeF_cpu_us'] / ref['daeF_cpu_us']:.2f}) | "
+                       f"{m[v]['jacF_cpu_us']:.0f} "
+                       f"(x{m[v]['jacF_cpu_us'] / ref['jacF_cpu_us']:.2f}) | "
+                       f"{r['runs'][v]['cpu_s']:.2f} | {r['identical_states'][v]} |")
+    return "\n".join(out)
+
+
+def write_docs(path):
+    """Replace the block between BEGIN and END in docs/architecture.md by ``render``."""
+    results = json.loads(Path(path).read_text())
+    text = DOC.read_text()
+    head, rest = text.split(BEGIN)
+    _, tail = rest.split(END)
+    DOC.write_text(head + BEGIN + "\n" + render(results) + "\n" + END + tail)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=["212-wedge", "212-lookup", "848-wedge"],
@@ -223,6 +320,8 @@ def main(argv=None):
     ap.add_argument("--no-builds", action="store_true",
                     help="only --files, --runtime, --profile (not the builds' rows)")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--write-docs", action="store_true",
+                    help="only write docs/architecture.md's block from OUT.json")
     ap.add_argument("--one", nargs=2, metavar=("CASE", "OTHER"), help=argparse.SUPPRESS)
     ap.add_argument("--files-of", metavar="CASE", help=argparse.SUPPRESS)
     ap.add_argument("--profile-of", metavar="CASE", help=argparse.SUPPRESS)
@@ -240,13 +339,16 @@ def main(argv=None):
     if args.profile_of:
         print(json.dumps(profile(args.profile_of)))
         return
+    if args.write_docs:
+        write_docs(args.out.with_suffix(".json"))
+        return
     say(f"bench_build_cold ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load "
         f"{load()}; 2 shared cores)")
     results = {}
     for case in [] if args.no_builds else args.cases:
         with tempfile.TemporaryDirectory() as cache:
             runs = {}
-            for label, other in (("cold", "0"), ("new train, known templates", "1")):
+            for label, other in (("cold", "0"), (NEW, "1")):
                 at = load()
                 runs[label] = in_process(["--one", case, other], cache)
                 runs[label]["load"] = at

@@ -662,6 +662,7 @@ class Program:
 
     files: dict  # file name -> C source
     kinds: dict  # file name -> "res", "jac" (a kernel's, named by its C) or "dispatch"
+    labels: dict  # file name -> what it is, for reports ("WedgeSpringGear_1 res", ...)
     data: dict  # file name -> bytes: the dispatch file's tables (its .incbin)
     residual: str  # external names
     jacobian: str
@@ -681,7 +682,7 @@ def program(model, jacobian_program, name):
     nx, nz, np_ = gd.nx, gd.nz, gd.np
     levels = sorted({g.level for g in gd.groups})
     funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
-    files, kinds, decls, names = {}, {}, {}, {}
+    files, kinds, labels, decls, names = {}, {}, {}, {}, {}
     for fr, fj in zip(funcs["res"], funcs["jac"]):
         for kind, fg in (("res", fr), ("jac", fj)):
             if kind == "jac" and fg.f is fr.f:
@@ -702,6 +703,7 @@ def program(model, jacobian_program, name):
             kname = f"{kernel_name(text)}_{kind}"
             files[f"{kname}.c"] = text.replace("{kernel}", kname)
             kinds[f"{kname}.c"] = kind
+            labels.setdefault(f"{kname}.c", f"{gd.groups[fg.index].name} {kind}")
             names[fg.index, kind] = kname
             decls[kname] = (f"{_HIDDEN} void {kname}({inputs}, casadi_real* restrict y, "
                             "casadi_int n);\n")
@@ -799,5 +801,6 @@ def program(model, jacobian_program, name):
                                      (sum(work["res"][:2]), sum(work["jac"])), data))
     files[f"{name}_fused.c"] = "".join(out).replace("LTDP_", f"{name}_")
     kinds[f"{name}_fused.c"] = "dispatch"
-    return Program(files, kinds, {f"{name}_data.bin": data.bytes()}, res_name, jac_name,
-                   f"{name}_set_threads")
+    labels[f"{name}_fused.c"] = "dispatch"
+    return Program(files, kinds, labels, {f"{name}_data.bin": data.bytes()}, res_name,
+                   jac_name, f"{name}_set_threads")

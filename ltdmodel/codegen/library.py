@@ -74,11 +74,12 @@ KERNEL_STORE = "kernels"
 SENSITIVITY_LAYOUT = 8
 
 #: counters for tests and benchmarks: compiler invocations, cache hits, failures; ``gcc``:
-#: one row per compiler run of this process (file, bytes, wall s, CPU s of the child), and
-#: ``c_phases``: the C phase's parts (s), for benchmarks/bench_build_cold.py
+#: one row per compiler run of this process (file, bytes, wall s, CPU s of the child),
+#: ``c_phases``: the C phase's parts (s), ``labels``: what each fused file is, for
+#: benchmarks/bench_build_cold.py; the kernels found in and put into the store
 stats = {"compiles": 0, "cache_hits": 0, "failures": 0, "compile_time": 0.0,
          "kernel_compile_time": 0.0, "gcc": [], "c_phases": {}, "kernels_stored": 0,
-         "kernels_found": 0}
+         "kernels_found": 0, "labels": {}}
 
 
 def _clock(part, t0):
@@ -424,6 +425,7 @@ def _fused_objects(compiler, flags, fp, tmp):
 
     store = Path(tmp).parent / KERNEL_STORE
     objects, sources, flags_of, keep = [], [], {}, {}
+    stats["labels"].update(fp.labels)
     for fname, data in fp.data.items():  # the dispatch file's tables (its .incbin)
         (Path(tmp) / fname).write_bytes(data)
     for fname, text in fp.files.items():
