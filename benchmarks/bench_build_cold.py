@@ -150,6 +150,9 @@ def files(case):
 #: the optimisation levels compared by --runtime (library.FUSED_LEVELS: residual kernels,
 #: Jacobian kernels, dispatch file)
 LEVELS = {"all -O2": ("-O2", "-O2", "-O2"), "res -O1": ("-O1", "-O2", "-O2"),
+          "res -O1, jac -O2 -fno-gcse": ("-O1", "-O2 -fno-gcse", "-O2"),
+          "res -O1, jac -O2 -fno-gcse -fira-region=one":
+              ("-O1", "-O2 -fno-gcse -fira-region=one", "-O2"),
           "res, dispatch -O1": ("-O1", "-O2", "-O1"), "all -O1": ("-O1", "-O1", "-O1")}
 
 

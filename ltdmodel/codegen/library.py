@@ -62,11 +62,14 @@ from ltdmodel.config import CHUNK, FLAGS, GROUPED_FLAGS, SENSITIVITY_FLAGS, cach
 LAYOUT = 14
 #: the optimisation level of each kind of C file of the fused program (its kernels'
 #: residual and Jacobian files, its dispatch file), replacing GROUPED_FLAGS' -O; part of
-#: the cache key.  The residual kernels at -O1: the same daeF time and the same values
-#: bit for bit, about a fifth less of gcc's time; the Jacobian kernels and the dispatch
-#: file (the chain program's loop) at -O1 made jacF slower (benchmarks/
-#: bench_build_cold.py --runtime, results/bench_build_cold)
-FUSED_LEVELS = (("res", "-O1"), ("jac", "-O2"), ("dispatch", "-O2"))
+#: the cache key.  No level or flag here changes a value (no -ffast-math, no contraction;
+#: -O1 vectorises the omp simd loops as -O2 does).  The residual kernels at -O1: the
+#: same daeF time; the Jacobian kernels at -O2 without gcc's global CSE and with one
+#: register-allocation region (about a quarter less of gcc's time on their long
+#: straight-line loops): the same jacF time; at -O1 they, or the dispatch file (the chain
+#: program's loop), made jacF slower (benchmarks/bench_build_cold.py --runtime, its results file)
+FUSED_LEVELS = (("res", "-O1"), ("jac", "-O2 -fno-gcse -fira-region=one"),
+                ("dispatch", "-O2"))
 #: the folder of the compiled kernels (object files by their C and flags), beside the
 #: libraries
 KERNEL_STORE = "kernels"
@@ -411,8 +414,8 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
 def level_flags(flags, kind):
     """``flags`` with the optimisation level of :data:`FUSED_LEVELS` for a fused program's
     file of ``kind``."""
-    level = dict(FUSED_LEVELS)[kind]
-    return (level, *(f for f in flags if not f.startswith("-O")))
+    level = dict(FUSED_LEVELS)[kind].split()  # "-O2" or "-O2 -fno-gcse": a level, flags
+    return (*level, *(f for f in flags if not f.startswith("-O")))
 
 
 def _fused_objects(compiler, flags, fp, tmp):

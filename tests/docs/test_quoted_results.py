@@ -126,6 +126,17 @@ def test_the_build_table_is_that_of_bench_build_json():
     assert block.strip() == bench.render(results).strip()
 
 
+def test_the_cold_build_block_is_that_of_bench_build_cold_json():
+    """docs/architecture.md's cold build ("The cold build") is generated from the
+    committed run (benchmarks/bench_build_cold.py --write-docs), not typed by hand."""
+    import benchmarks.bench_build_cold as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render(results).strip()
+
+
 def test_the_figures_costs_quoted_are_those_of_bench_outputs_figures_json():
     """The post-processing with and without the figures quoted in docs/architecture.md
     ("The figures' cost") are the committed run's."""
