@@ -115,6 +115,7 @@ def files(case):
 
     from ltdmodel.codegen import fused, kernels, library
     from ltdmodel.compiler import compile as ltd_compile
+    from ltdmodel.config import GROUPED_FLAGS
 
     gear, wagons, locos = bench_build.CASES[case]
     model = ltd_compile(build_train(gear, wagons, locomotives=locos))
@@ -132,6 +133,11 @@ def files(case):
             for opt in ("-O2", "-O1", "-O0"):
                 flags = (opt, "-fno-semantic-interposition", *vec)
                 row[opt] = compile_cpu("gcc", flags, src, Path(tmp) / "x.o")
+            # the library's own flags for this kind of file (library.FUSED_LEVELS)
+            own = library.level_flags((*GROUPED_FLAGS, *vec), fp.kinds[name])
+            row["library"] = compile_cpu("gcc", own, src, Path(tmp) / "x.o")
+            row["library_flags"] = " ".join(f for f in own if f.startswith(("-O", "-fno-g",
+                                                                           "-fira")))
             out["files"][fp.labels[name]] = row
         out["data_bytes"] = sum(len(d) for d in fp.data.values())
         empty = Path(tmp) / "empty.c"
@@ -277,13 +283,14 @@ def render(results):
         out += ["", f"Each C file of the first case's fused program compiled alone (gcc CPU s, "
                 f"load {f['load'].split()[0]}; its tables {f['data_bytes'] / 1e3:.0f} kB of "
                 "bytes beside the dispatch file):", "",
-                "| file | kB | -O2 | -O1 | -O0 |", "|---|---|---|---|---|"]
+                "| file | kB | -O2 | -O1 | -O0 | the library's flags |", "|---" * 6 + "|"]
         for name, row in f["files"].items():
             out.append(f"| {name} | {row['bytes'] / 1e3:.1f} | " + " | ".join(
-                f"{row[o][0]:.2f}" for o in ("-O2", "-O1", "-O0")) + " |")
+                f"{row[o][0]:.2f}" for o in ("-O2", "-O1", "-O0"))
+                + f" | {row['library'][0]:.2f} ({row['library_flags']}) |")
         out.append("| all | | " + " | ".join(
             f"{sum(row[o][0] for row in f['files'].values()):.2f}"
-            for o in ("-O2", "-O1", "-O0")) + " |")
+            for o in ("-O2", "-O1", "-O0", "library")) + " |")
         floor = f["floor"]["gcc -O2 with the kernels' flags"]
         out += ["", f"The floor of one gcc run here: {floor[0]:.3f} s of CPU "
                 f"({floor[1]:.3f} s wall) for a one-line file with the kernels' flags; a "
@@ -365,11 +372,12 @@ def main(argv=None):
         r["load"] = at
         results["files"] = r
         say(f"\n{case}: each C file compiled alone (CPU s of gcc; load {at} at the start)")
-        say(f"  {'file':22s} {'kB':>7s} {'-O2':>6s} {'-O1':>6s} {'-O0':>6s}")
+        say(f"  {'file':26s} {'kB':>7s} {'-O2':>6s} {'-O1':>6s} {'-O0':>6s} {'library':>8s}")
         for name, row in r["files"].items():
-            say(f"  {name:22s} {row['bytes'] / 1e3:7.1f} " + " ".join(
-                f"{row[o][0]:6.2f}" for o in ("-O2", "-O1", "-O0")))
-        for o in ("-O2", "-O1", "-O0"):
+            say(f"  {name:26s} {row['bytes'] / 1e3:7.1f} " + " ".join(
+                f"{row[o][0]:6.2f}" for o in ("-O2", "-O1", "-O0"))
+                + f" {row['library'][0]:8.2f}  ({row['library_flags']})")
+        for o in ("-O2", "-O1", "-O0", "library"):
             say(f"  all files {o}: CPU {sum(row[o][0] for row in r['files'].values()):.2f} s")
         for name, (cpu, wall) in r["floor"].items():
             say(f"  floor: {name}: " + (f"CPU {cpu:.3f} s, " if cpu is not None else "")

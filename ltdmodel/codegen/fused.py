@@ -98,10 +98,6 @@ def _groups(model, program, jacobian):
         var = program.var.get(gi, ()) if jacobian else ()
         f = g.value_and_jacobian(var) if var else g.template
         lanes = kernels.lanes(g.n)
-        try:
-            kernels.body(f, lanes)
-        except kernels.Unsupported as err:
-            raise NotFused(str(err)) from None
         n_val = g.jacobian_template(var)[1].nnz() if var else 0
         padded = -(-lanes // BLOCK) * BLOCK  # whole blocks: the table's layout (block_major)
         gather = np.hstack([g.gather, np.repeat(g.gather[:, -1:], padded - g.n, axis=1)])
@@ -690,7 +686,10 @@ def program(model, jacobian_program, name):
             # every input read per lane: hoisted out of the loop, what depends only on
             # uniform inputs would be computed by scalar maths, which rounds differently
             # from the vector maths the kernels of the MX path use for it
-            decl, lines = kernels.body(fg.f, BLOCK)
+            try:
+                decl, lines = kernels.body(fg.f, BLOCK)
+            except kernels.Unsupported as err:
+                raise NotFused(str(err)) from None
             inputs = _BUFFERED
             if kind == "res":  # the residual's inputs read from W in the loop (DIRECT)
                 inputs = _DIRECT
