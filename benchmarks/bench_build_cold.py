@@ -233,10 +233,39 @@ def profile(case):
     return text.getvalue()
 
 
+def against(rev, cases, rounds):
+    """bench_build.py's cold build (``--one CASE 1 0``, a fresh process and an empty cache
+    each) of the tree of commit ``rev`` (read from git) and of this tree, alternating,
+    ``rounds`` times: the build's total (s, wall) and the CPU of its process tree (s: the
+    process and the compilers it waited for)."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tree:
+        subprocess.run(f"git -C {ROOT} archive {rev} | tar -x -C {tree}", shell=True,
+                       check=True)
+        for k in range(rounds):
+            for label, root in (("base", Path(tree)), ("this tree", ROOT)):
+                for case in cases:
+                    with tempfile.TemporaryDirectory() as cache:
+                        env = dict(os.environ, LTDMODEL_CACHE=cache, PYTHONPATH=str(root))
+                        at = load()
+                        proc = subprocess.Popen(
+                            [sys.executable, str(root / "benchmarks" / "bench_build.py"),
+                             "--one", case, "1", "0"], env=env, cwd=root,
+                            stdout=subprocess.PIPE, text=True)
+                        out = proc.stdout.read()
+                        _, status, usage = os.wait4(proc.pid, 0)
+                        assert os.waitstatus_to_exitcode(status) == 0, (label, case)
+                        r = json.loads(out.strip().splitlines()[-1])
+                        rows.append({"round": k, "tree": label, "case": case,
+                                     "total": r["total"], "C": r["phases"]["C"],
+                                     "cpu": usage.ru_utime + usage.ru_stime, "load": at})
+    return {"rev": rev, "rows": rows}
+
+
 DOC = ROOT / "docs" / "architecture.md"
 BEGIN, END = "<!-- bench_build_cold:begin -->", "<!-- bench_build_cold:end -->"
 #: results' entries that are not cases
-EXTRAS = ("files", "runtime", "profile")
+EXTRAS = ("files", "runtime", "profile", "against")
 NEW = "new train, known templates"
 
 
@@ -247,6 +276,19 @@ def python_s(r):
 
 def gcc_cpu(r):
     return sum(g[3] for g in r["gcc"])
+
+
+def against_medians(r):
+    """(case, base medians, this tree's medians) of an ``against`` run."""
+    import statistics
+
+    out = []
+    for case in dict.fromkeys(row["case"] for row in r["rows"]):
+        med = [{q: statistics.median(row[q] for row in r["rows"]
+                                     if row["case"] == case and row["tree"] == tree)
+                for q in ("total", "C", "cpu")} for tree in ("base", "this tree")]
+        out.append((case, *med))
+    return out
 
 
 def render(results):
@@ -278,6 +320,19 @@ def render(results):
             f"two idle cores at least {gcc_cpu(cold) / 2:.2f} s. The {new['vehicles']}-vehicle "
             f"train after it (its templates' kernels in the store: {new['kernels_found']} "
             f"found) compiled {len(new['gcc'])} files in {gcc_cpu(new):.2f} s of CPU.")
+    a = results.get("against")
+    if a:
+        loads = [float(row["load"].split()[0]) for row in a["rows"]]
+        out += ["", f"The cold build of main before this work (commit {a['rev']}) and of this "
+                f"tree, alternating, {max(row['round'] for row in a['rows']) + 1} rounds, each "
+                f"a fresh process and cache (bench_build.py's build; medians; load "
+                f"{min(loads):.1f}-{max(loads):.1f}; CPU: the process and its compilers):",
+                "", "| case | base total (s) | C (s) | CPU (s) | this tree total (s) | C (s) "
+                "| CPU (s) | wall | CPU |", "|---" * 9 + "|"]
+        for case, base, new in against_medians(a):
+            out.append(f"| {case} | {base['total']:.2f} | {base['C']:.2f} | {base['cpu']:.2f} "
+                       f"| {new['total']:.2f} | {new['C']:.2f} | {new['cpu']:.2f} | "
+                       f"x{new['total'] / base['total']:.2f} | x{new['cpu'] / base['cpu']:.2f} |")
     f = results.get("files")
     if f:
         out += ["", f"Each C file of the first case's fused program compiled alone (gcc CPU s, "
@@ -327,6 +382,9 @@ def main(argv=None):
     ap.add_argument("--files", action="store_true")
     ap.add_argument("--runtime", action="store_true")
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--against", metavar="REV",
+                    help="also the cold builds of commit REV and of this tree, alternating")
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--no-builds", action="store_true",
                     help="only --files, --runtime, --profile (not the builds' rows)")
     ap.add_argument("--out", type=Path, default=OUT)
@@ -364,6 +422,21 @@ def main(argv=None):
                 runs[label]["load"] = at
                 report(case, label, runs[label])
         results[case] = runs
+    if args.against:
+        r = against(args.against, args.cases, args.rounds)
+        results["against"] = r
+        say(f"\ncold builds of {args.against} (base) and of this tree, alternating, "
+            f"{args.rounds} rounds, each a fresh process and cache (wall s; CPU s of the "
+            "process tree)")
+        for row in r["rows"]:
+            say(f"  round {row['round']} {row['tree']:9s} {row['case']:10s} total "
+                f"{row['total']:6.2f} C {row['C']:5.2f} CPU {row['cpu']:6.2f}  load "
+                f"{row['load']}")
+        for case, base, new in against_medians(r):
+            say(f"  {case}: medians base {base['total']:.2f} s (C {base['C']:.2f}, CPU "
+                f"{base['cpu']:.2f}), this tree {new['total']:.2f} s (C {new['C']:.2f}, CPU "
+                f"{new['cpu']:.2f}): x{new['total'] / base['total']:.2f} wall, "
+                f"x{new['cpu'] / base['cpu']:.2f} CPU")
     if args.files:
         case = args.cases[0]
         at = load()

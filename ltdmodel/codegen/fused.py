@@ -19,12 +19,15 @@ Jacobian values from one loop) and then the chain program of
 :func:`ltdmodel.codegen.kernels.chain_source`.  The residual kernels read ``W`` through
 the index array inside their loop; the Jacobian kernels (ten times fewer calls, the
 largest code) from a block buffer gathered before the loop, which gcc compiles several
-times faster.
+times faster.  The dispatch file also defines ``dae``, ``daeF`` and ``jacF`` as CasADi's
+IDAS interface asks an external oracle for them (:func:`_integrator_functions`), so the
+library needs no MX glue.
 
 **Threads.**  The work is cut into phases (:func:`phases`: the levels of the kernels, for
 the Jacobian also the levels of the chain program's rows and the final copies), each phase
-into tasks (lanes at multiples of :data:`ltdmodel.codegen.kernels.LANES`, so every
-instance goes through the same vector code whichever thread runs it: bit-identical).  The
+into tasks (lanes at multiples of :data:`BLOCK`, itself a multiple of
+:data:`ltdmodel.codegen.kernels.LANES`, so every instance goes through the same vector code
+whichever thread runs it: bit-identical).  The
 calling thread and one persistent worker thread claim a phase's tasks by an atomic
 counter, and a phase ends when all are done: a late worker (no free core) costs its
 wake-up, not a wait.  A waiting thread spins (``THREAD_SPIN_US``, yielding its core every

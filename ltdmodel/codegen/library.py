@@ -12,10 +12,13 @@ seconds at ``-O2`` with
 shared notes casadi-idas.md).  ``-ffast-math`` is never used: linked in one step with
 ``-shared`` it turns on flush-to-zero for the whole process.
 
-With the vectorised kernels (the default), ``daeF`` and ``jacF`` are thin MX wrappers of
-the fused program (:mod:`ltdmodel.codegen.fused`: the whole residual and Jacobian in one C
-function each, on one or two threads, :func:`set_threads`), unless a template has no
-kernel; ``fused=False`` (or a sensitivity library) keeps the MX graph of the kernels.
+With the vectorised kernels (the default), ``dae``, ``daeF`` and ``jacF`` are C functions
+of the fused program (:mod:`ltdmodel.codegen.fused`: the whole residual and Jacobian in one
+C function each, on one or two threads, :func:`set_threads`; no MX glue), unless a
+template has no kernel; ``fused=False`` (or a sensitivity library) keeps the MX graph of
+the kernels.  The fused program's kernels are compiled once per C text, flags and
+compiler and kept in :data:`KERNEL_STORE` beside the libraries, each kind of file at its
+level (:data:`FUSED_LEVELS`).
 
 The flat layout (:func:`dae_function`, ``codegen={"layout": "flat"}``, kept for
 comparison) generates the flattened SX of :meth:`Model.dae`.  Both rely on this:
@@ -468,8 +471,9 @@ def _fused_library(compiler, flags, libs, tmp, fp):
     tk = time.perf_counter()
     store = Path(tmp).parent / KERNEL_STORE
     for attempt in (0, 1):
+        t0 = time.perf_counter()
         objects = _fused_objects(compiler, flags, fp, tmp)
-        t0 = _clock("kernels gcc", tk)
+        t0 = _clock("kernels gcc", t0)
         so = Path(tmp) / "fused.so"
         proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
                               capture_output=True, text=True)
