@@ -90,7 +90,8 @@ def one_build(case, templates, warm):
     # templates (a cache of kernels by template would keep it), the rest being the glue
     return {"phases": times, "total": sum(times.values()), "peak_MB": peak,
             "backend": why.split(";")[0], "states": model.nx,
-            "C_kernels_s": library.stats["kernel_compile_time"]}
+            "C_kernels_s": library.stats["kernel_compile_time"],
+            "c_phases": dict(library.stats.get("c_phases", {}))}
 
 
 def one_cached(case):
@@ -196,7 +197,13 @@ def render(results):
                      f"{t['phases']['train'] / ref['phases']['train']:.2f} of the plain "
                      f"code's time, the whole warm build {t['total'] / ref['total']:.2f}.")
         cold = runs["templates cold"]
-        if cold.get("C_kernels_s"):
+        if cold.get("c_phases") and "glue gcc" not in cold["c_phases"]:  # no MX glue
+            lines.append(f"  Cold: of the C phase's {cold['phases']['C']:.2f} s, gcc and the "
+                         f"link of the fused program's files {cold['C_kernels_s']:.2f} s (its "
+                         f"kernels kept in a store by their C: \"The cold build\" below), "
+                         f"writing its C the rest; the grouping pass "
+                         f"{cold['phases']['grouping']:.2f} s.")
+        elif cold.get("C_kernels_s"):
             lines.append(f"  Cold: of the C phase's {cold['phases']['C']:.2f} s, gcc on the "
                          f"kernels {cold['C_kernels_s']:.2f} s (they depend only on the "
                          f"templates), the MX glue's code generation and gcc the rest; "
