@@ -328,11 +328,15 @@ def render(results):
                 f"a fresh process and cache (bench_build.py's build; medians; load "
                 f"{min(loads):.1f}-{max(loads):.1f}; CPU: the process and its compilers):",
                 "", "| case | base total (s) | C (s) | CPU (s) | this tree total (s) | C (s) "
-                "| CPU (s) | wall | CPU |", "|---" * 9 + "|"]
+                "| CPU (s) | total | C | CPU |", "|---" * 10 + "|"]
         for case, base, new in against_medians(a):
             out.append(f"| {case} | {base['total']:.2f} | {base['C']:.2f} | {base['cpu']:.2f} "
                        f"| {new['total']:.2f} | {new['C']:.2f} | {new['cpu']:.2f} | "
-                       f"x{new['total'] / base['total']:.2f} | x{new['cpu'] / base['cpu']:.2f} |")
+                       f"x{new['total'] / base['total']:.2f} | x{new['C'] / base['C']:.2f} | "
+                       f"x{new['cpu'] / base['cpu']:.2f} |")
+        out += ["", "The Python phases are the same code in both trees: their share of the "
+                "totals moved with the other sessions' load from build to build (each row of "
+                "the txt), the C phase is what changed."]
     f = results.get("files")
     if f:
         out += ["", f"Each C file of the first case's fused program compiled alone (gcc CPU s, "
