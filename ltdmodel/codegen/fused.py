@@ -19,12 +19,15 @@ Jacobian values from one loop) and then the chain program of
 :func:`ltdmodel.codegen.kernels.chain_source`.  The residual kernels read ``W`` through
 the index array inside their loop; the Jacobian kernels (ten times fewer calls, the
 largest code) from a block buffer gathered before the loop, which gcc compiles several
-times faster.
+times faster.  The dispatch file also defines ``dae``, ``daeF`` and ``jacF`` as CasADi's
+IDAS interface asks an external oracle for them (:func:`_integrator_functions`), so the
+library needs no MX glue.
 
 **Threads.**  The work is cut into phases (:func:`phases`: the levels of the kernels, for
 the Jacobian also the levels of the chain program's rows and the final copies), each phase
-into tasks (lanes at multiples of :data:`ltdmodel.codegen.kernels.LANES`, so every
-instance goes through the same vector code whichever thread runs it: bit-identical).  The
+into tasks (lanes at multiples of :data:`BLOCK`, itself a multiple of
+:data:`ltdmodel.codegen.kernels.LANES`, so every instance goes through the same vector code
+whichever thread runs it: bit-identical).  The
 calling thread and one persistent worker thread claim a phase's tasks by an atomic
 counter, and a phase ends when all are done: a late worker (no free core) costs its
 wake-up, not a wait.  A waiting thread spins (``THREAD_SPIN_US``, yielding its core every
@@ -35,7 +38,12 @@ of the process in the same library) runs alone.  The number of threads is set at
 by ``NAME_set_threads`` (``ltdmodel.codegen.library`` calls it with ``LTDMODEL_THREADS``):
 not part of the library or its cache key.
 
-The kernels are written one C file per template, so gcc compiles them in parallel.
+Each kernel is a C file of its own, named by a hash of its C (:func:`kernel_name`), and
+its group's index table is laid out by block (:func:`block_major`), so the C of a
+template's kernel does not depend on its group's size: gcc compiles the files in
+parallel, and ``ltdmodel.codegen.library`` keeps each compiled kernel in a cache by its C
+and flags, so that a new train made of templates compiled before compiles only its
+dispatch file (the pool, the tables, the chain program).
 """
 
 import re
@@ -77,7 +85,7 @@ class FusedGroup:
     n_val: int  # Jacobian values stored in A after them (valjac; else 0)
     base: int
     a_offset: int
-    gather: np.ndarray  # (n_in, lanes) W positions, padded with the last instance
+    gather: np.ndarray  # (n_in, lanes padded to BLOCK) W positions, the last instance's
     uniform: list  # inputs read from the thread's first lane
     level: int
     cost: float  # instructions x lanes, for the schedule
@@ -93,12 +101,9 @@ def _groups(model, program, jacobian):
         var = program.var.get(gi, ()) if jacobian else ()
         f = g.value_and_jacobian(var) if var else g.template
         lanes = kernels.lanes(g.n)
-        try:
-            kernels.body(f, lanes)
-        except kernels.Unsupported as err:
-            raise NotFused(str(err)) from None
         n_val = g.jacobian_template(var)[1].nnz() if var else 0
-        gather = np.hstack([g.gather, np.repeat(g.gather[:, -1:], lanes - g.n, axis=1)])
+        padded = -(-lanes // BLOCK) * BLOCK  # whole blocks: the table's layout (block_major)
+        gather = np.hstack([g.gather, np.repeat(g.gather[:, -1:], padded - g.n, axis=1)])
         uniform = [r for r in range(g.n_in) if np.all(g.gather[r] == g.gather[r, 0])]
         out.append(FusedGroup(gi, f, g.n, lanes, g.n_out, n_val, g.base, a_offset, gather,
                               uniform, g.level, float(f.n_instructions() * lanes)))
@@ -134,10 +139,11 @@ def _chunks(lo, hi, n, step=1):
 
 def phases(groups, levels, chain=None):
     """The fused program's work as phases of tasks (rows kind, a, b, c): one phase per
-    level of :data:`GROUP` tasks (group a's lanes b to c, in ranges of whole multiples of
-    LANES), then for the Jacobian (``chain``: the program's ``ptr``, its row bounds by
-    level or None, the four blocks' sizes) one phase per level of :data:`CHAIN` tasks (the
-    chain program's rows b to c) and one of :data:`COPY` tasks (block a's entries b to c).
+    level of :data:`GROUP` tasks (group a's lanes b to c, b a multiple of :data:`BLOCK`:
+    the index table is by block, :func:`block_major`), then for the Jacobian (``chain``:
+    the program's ``ptr``, its row bounds by level or None, the four blocks' sizes) one
+    phase per level of :data:`CHAIN` tasks (the chain program's rows b to c) and one of
+    :data:`COPY` tasks (block a's entries b to c).
     A phase's tasks may run on either thread in any order (they write apart and read only
     earlier phases); about :data:`TASKS_PER_PHASE` of them, largest first, so that two
     threads share a phase evenly, and one thread alone does all when the other is late."""
@@ -151,7 +157,7 @@ def phases(groups, levels, chain=None):
         tasks = []
         for row, g in members:
             n = round(TASKS_PER_PHASE * g.cost / total)
-            for a, b in _chunks(0, g.lanes, n, kernels.LANES):
+            for a, b in _chunks(0, g.lanes, n, BLOCK):  # tasks of whole blocks
                 tasks.append((g.cost * (b - a) / g.lanes, (GROUP, row, a, b)))
         out.append([t for _, t in sorted(tasks, key=lambda t: -t[0])])
     if chain is not None:
@@ -386,13 +392,15 @@ static void LTDP_group(const LTDP_group_t* g, casadi_real* W, casadi_real* A,
                        casadi_real* buf, casadi_int c0, casadi_int c1) {
   casadi_real* out = buf + g->n_in * LTDP_BLOCK;
   casadi_int b, k, c, r, cnt, ce;
-  for (b = c0; b < c1; b += LTDP_BLOCK) {
+  const int* Gb;
+  for (b = c0; b < c1; b += LTDP_BLOCK) {  /* c0: a multiple of BLOCK */
     cnt = c1 - b < LTDP_BLOCK ? c1 - b : LTDP_BLOCK;
+    Gb = g->gather + (b / LTDP_BLOCK) * g->n_in * LTDP_BLOCK;  /* the block's table */
     if (g->direct) {
-      g->direct(W, g->gather + b, out, cnt);
+      g->direct(W, Gb, out, cnt);
     } else {
       for (k = 0; k < g->n_in; ++k) {
-        const int* G = g->gather + k * g->lanes + b;
+        const int* G = Gb + k * LTDP_BLOCK;
         casadi_real* d = buf + k * LTDP_BLOCK;
         for (c = 0; c < cnt; ++c) d[c] = W[G[c]];
       }
@@ -480,7 +488,10 @@ typedef struct {
 } LTDP_job;
 """
 
-_KERNEL = """
+#: hidden: a kernel binds to its own library's copy (two libraries of one process may have
+#: the same kernel under the same name)
+_HIDDEN = '__attribute__((visibility("hidden")))'
+_KERNEL = _HIDDEN + """
 void {name}({inputs}, casadi_real* restrict y, casadi_int n) {{
   /* n lanes (a multiple of LANES) of a block, counted so that gcc sees a multiple of the
      vector width: no scalar remainder, whose maths would round differently */
@@ -505,25 +516,77 @@ def source_version():
     return hashlib.sha256((_HEAD + _POOL + _KERNEL + str(BLOCK)).encode()).hexdigest()[:16]
 
 
-def _direct(line, lanes):
+def _direct(line):
     """A kernel's statement reading input j of lane c from the block buffer
-    (``x[j*BLOCK + c]``) as one reading W through the group's index array (``W[G[j*lanes +
-    c]]``, G at the block's first lane)."""
+    (``x[j*BLOCK + c]``) as one reading W through the group's index table (``W[G[j*BLOCK +
+    c]]``, G the block's table, :func:`block_major`): the same offsets whatever the
+    group's size, so a template's kernel is the same C in every train."""
     m = re.fullmatch(r"(w\d+) = x\[(\d+) \+ c\];", line)
     if not m:
         return line
-    return f"{m.group(1)} = W[G[{int(m.group(2)) // BLOCK * lanes} + c]];"
+    return f"{m.group(1)} = W[G[{m.group(2)} + c]];"
 
 
-def _interface(name, ins, outs, work, jac=None):
+def block_major(gather):
+    """The index table of a group as the C reads it: block after block of BLOCK lanes,
+    in each the rows of its inputs (``gather``: (inputs, lanes), lanes a multiple of
+    BLOCK)."""
+    n_in, n = gather.shape
+    return gather.reshape(n_in, n // BLOCK, BLOCK).transpose(1, 0, 2).ravel()
+
+
+def kernel_name(text):
+    """A kernel's name from its C (written with ``{kernel}`` for its name): a hash of it,
+    so that a template's kernel has the same name, and its object file the same cache
+    entry, in every train (ltdmodel.codegen.library caches compiled kernels by it)."""
+    import hashlib
+
+    return "ltdk_" + hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+class _Data:
+    """The dispatch file's tables as one block of bytes that the assembler puts into its
+    object (``.incbin``), each table a pointer into it: gcc does not parse them as C
+    (1.5 MB of C at 848 vehicles, most of the file), and the values are their bytes."""
+
+    TYPES = {"int": np.int32, "casadi_int": np.int64, "casadi_real": np.float64}
+
+    def __init__(self):
+        self.parts, self.size = [], 0
+
+    def array(self, ctype, name, values):
+        """``#define NAME`` as a pointer to ``values`` (one zero if none) in the block."""
+        a = np.asarray(values, dtype=self.TYPES[ctype]).ravel()
+        a = a if a.size else np.zeros(1, dtype=self.TYPES[ctype])
+        pad = -self.size % 8
+        self.parts.append(bytes(pad))
+        offset = self.size + pad
+        self.parts.append(a.tobytes())
+        self.size = offset + a.nbytes
+        return f"#define {name} ((const {ctype}*)(LTDP_data + {offset}))\n"
+
+    def bytes(self):
+        return b"".join(self.parts)
+
+
+#: the data block in the dispatch file's object (read from LTDP_data.bin beside it)
+_DATA = r"""
+__asm__(".section .rodata\n.balign 64\n.globl LTDP_data\n.hidden LTDP_data\n"
+        ".type LTDP_data, @object\nLTDP_data:\n.incbin \"LTDP_data.bin\"\n.previous\n");
+extern const unsigned char LTDP_data[] __attribute__((visibility("hidden")));
+"""
+
+
+def _interface(name, ins, outs, work, data, jac=None):
     """CasADi's external-function interface of ``name``: its inputs' and outputs'
-    sparsities (``ins``, ``outs``: lists of ca.Sparsity), its work sizes (args, results,
-    reals) and, if given, the Jacobian sparsity of output o with respect to input i at
-    ``jac[o][i]`` (CasADi reads it as ``jac_NAME_sparsity_out(o * n_in + i)``)."""
+    sparsities (``ins``, ``outs``: lists of ca.Sparsity; their tables in ``data``, a
+    :class:`_Data`), its work sizes (args, results, reals) and, if given, the Jacobian
+    sparsity of output o with respect to input i at ``jac[o][i]`` (CasADi reads it as
+    ``jac_NAME_sparsity_out(o * n_in + i)``)."""
     c = []
 
     def table(fn, sps):
-        arrays = "".join(kernels.c_array("casadi_int", f"{fn}_s{k}", sp.compress())
+        arrays = "".join(data.array("casadi_int", f"{fn}_s{k}", sp.compress())
                          for k, sp in enumerate(sps))
         cases = "".join(f"    case {k}: return {fn}_s{k};\n" for k in range(len(sps)))
         return arrays + (f"const casadi_int* {fn}(casadi_int i) {{\n  switch (i) {{\n"
@@ -549,6 +612,43 @@ def _interface(name, ins, outs, work, jac=None):
     return "".join(c)
 
 
+def _names(name, kind, names):
+    """CasADi's ``NAME_name_in`` (``kind`` "in") or ``NAME_name_out``."""
+    cases = "".join(f'    case {k}: return "{n}";\n' for k, n in enumerate(names))
+    return (f"const char* {name}_name_{kind}(casadi_int i) {{\n  switch (i) {{\n{cases}"
+            "    default: return 0;\n  }\n}\n")
+
+
+def _integrator_functions(res_name, jac_name, dense, res_jac, jac_sparsity, work, data):
+    """``dae``, ``daeF`` and ``jacF`` as CasADi's IDAS interface asks an external oracle
+    for them (ltdmodel.codegen.library's module docstring; inputs t, x, z, p, u, with the
+    oracle's names), calls of the fused residual and Jacobian, with the Jacobian
+    sparsity of ``dae`` and ``daeF`` (without it CasADi takes an external's as dense):
+    the library is this file and the kernels' objects, no MX glue generated and compiled
+    after them."""
+    u = ca.Sparsity.dense(0, 1)
+    ins = [*dense, u]
+    ode_alg = dense[1:3]
+    empty = ca.Sparsity.dense(0, 1)
+    with_u = [[*row, ca.Sparsity(sp.size1(), 0)] for row, sp in zip(res_jac, ode_alg)]
+    dae_jac = with_u + [[ca.Sparsity(0, sp.size1()) for sp in ins]] * 2
+    n_res, n_jac = work
+    c = []
+    for name, call, outs, out_names, jac, n_out, n_w in (
+            ("dae", res_name, [*ode_alg, empty, empty], ("ode", "alg", "quad", "zero"),
+             dae_jac, 4, n_res),
+            ("daeF", res_name, ode_alg, ("ode", "alg"), with_u, 2, n_res),
+            ("jacF", jac_name, jac_sparsity, ("jac_ode_x", "jac_alg_x", "jac_ode_z",
+                                              "jac_alg_z"), None, 4, n_jac)):
+        c.append(_interface(name, ins, outs, (5, n_out, n_w), data, jac))
+        c.append(_names(name, "in", ("t", "x", "z", "p", "u")))
+        c.append(_names(name, "out", out_names))
+        c.append(f"int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,\n"
+                 f"         casadi_real* w, int mem) {{\n"
+                 f"  return {call}(arg, res, iw, w, mem);\n}}\n")
+    return "".join(c)
+
+
 def _buffer(groups):
     """The size of a thread's block buffer: the largest group's inputs and outputs (with
     its Jacobian values) over BLOCK lanes."""
@@ -560,6 +660,9 @@ class Program:
     """The fused program's C files and what the library needs to know of them."""
 
     files: dict  # file name -> C source
+    kinds: dict  # file name -> "res", "jac" (a kernel's, named by its C) or "dispatch"
+    labels: dict  # file name -> what it is, for reports ("WedgeSpringGear_1 res", ...)
+    data: dict  # file name -> bytes: the dispatch file's tables (its .incbin)
     residual: str  # external names
     jacobian: str
     set_threads: str
@@ -569,7 +672,8 @@ def program(model, jacobian_program, name):
     """The fused residual ``NAME_res(t, x, z, p) -> (ode, alg)`` and Jacobian
     ``NAME_jac(t, x, z, p) -> (ode/x, alg/x, ode/z, alg/z)`` of ``model`` (scaled as
     :meth:`Model.dae`; ``jacobian_program``: its :class:`JacobianProgram`) as C files:
-    one per template's kernels and one of the dispatch (pool, gathers, chain).  Raises
+    one per kernel (a template's residual, and its outputs and Jacobian values if it has
+    a derivative) and one of the dispatch (pool, index tables, chain).  Raises
     :class:`NotFused` when a template has no kernel."""
     gd = model.grouped
     jp = jacobian_program
@@ -577,48 +681,58 @@ def program(model, jacobian_program, name):
     nx, nz, np_ = gd.nx, gd.nz, gd.np
     levels = sorted({g.level for g in gd.groups})
     funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
-    files, decls = {}, []
+    files, kinds, labels, decls, names = {}, {}, {}, {}, {}
     for fr, fj in zip(funcs["res"], funcs["jac"]):
-        gi = fr.index
-        parts = [kernels.PRELUDE, kernels.declarations()]
         for kind, fg in (("res", fr), ("jac", fj)):
             if kind == "jac" and fg.f is fr.f:
                 continue  # no derivative: the residual's kernel
             # every input read per lane: hoisted out of the loop, what depends only on
             # uniform inputs would be computed by scalar maths, which rounds differently
             # from the vector maths the kernels of the MX path use for it
-            decl, lines = kernels.body(fg.f, BLOCK)
+            try:
+                decl, lines = kernels.body(fg.f, BLOCK)
+            except kernels.Unsupported as err:
+                raise NotFused(str(err)) from None
             inputs = _BUFFERED
             if kind == "res":  # the residual's inputs read from W in the loop (DIRECT)
                 inputs = _DIRECT
-                lines = [_direct(ln, fg.lanes) for ln in lines]
-            kname = f"{name}_k{gi}_{kind}"
-            parts.append(_KERNEL.format(name=kname, decl=decl, lanes=kernels.LANES,
-                                        inputs=inputs, stmts="\n      ".join(lines)))
-            decls.append(f"void {kname}({inputs}, casadi_real* restrict y, casadi_int n);\n")
-        files[f"{name}_k{gi}.c"] = "".join(parts)
+                lines = [_direct(ln) for ln in lines]
+            # one file per kernel, named by its C: compiled in parallel, and the same
+            # template in another train is the same file (no group size in it)
+            text = kernels.PRELUDE + kernels.declarations() + _KERNEL.format(
+                name="{kernel}", decl=decl, lanes=kernels.LANES, inputs=inputs,
+                stmts="\n      ".join(lines))
+            kname = f"{kernel_name(text)}_{kind}"
+            files[f"{kname}.c"] = text.replace("{kernel}", kname)
+            kinds[f"{kname}.c"] = kind
+            labels.setdefault(f"{kname}.c", f"{gd.groups[fg.index].name} {kind}")
+            names[fg.index, kind] = kname
+            decls[kname] = (f"{_HIDDEN} void {kname}({inputs}, casadi_real* restrict y, "
+                            "casadi_int n);\n")
 
-    out = [_HEAD.replace("{block}", str(BLOCK)), "".join(decls)]
-    arr, ca_ = kernels.c_array, kernels.c_const
-    out += [arr("casadi_real", "LTDP_nom", nom, ca_),
-            arr("casadi_real", "LTDP_inv", 1.0 / nom, ca_),
-            arr("casadi_real", "LTDP_constants", gd.constants, ca_),
+    out = [_HEAD.replace("{block}", str(BLOCK)), "".join(decls.values())]
+    data = _Data()
+    arr = data.array
+    out.append(_DATA)
+    out += [arr("casadi_real", "LTDP_nom", nom),
+            arr("casadi_real", "LTDP_inv", 1.0 / nom),
+            arr("casadi_real", "LTDP_constants", gd.constants),
             arr("int", "LTDP_ode", gd.ode_index), arr("int", "LTDP_alg", gd.alg_index),
             f"#define LTDP_nx {nx}\n#define LTDP_nz {nz}\n#define LTDP_np {np_}\n"
             f"#define LTDP_nconst {gd.constants.size}\n"]
     cpos, cval = constant_groups(model)
     out += [arr("int", "LTDP_cpos", cpos if cpos.size else np.zeros(1, dtype=int)),
-            arr("casadi_real", "LTDP_cval", cval if cval.size else np.zeros(1), ca_),
+            arr("casadi_real", "LTDP_cval", cval if cval.size else np.zeros(1)),
             f"#define LTDP_ncgroup {cpos.size}\n"]
     for g in funcs["res"]:
-        out.append(arr("int", f"LTDP_G{g.index}", g.gather.ravel(order="C")))
+        out.append(arr("int", f"LTDP_G{g.index}", block_major(g.gather)))
     # the chain program (kernels.chain_source's, its rows by level)
-    out += [arr("casadi_real", "LTDP_bstart", jp.start, ca_), arr("int", "LTDP_ptr", jp.ptr),
+    out += [arr("casadi_real", "LTDP_bstart", jp.start), arr("int", "LTDP_ptr", jp.ptr),
             arr("int", "LTDP_ia", jp.ia), arr("int", "LTDP_ib", jp.ib),
             f"#define LTDP_n0 {jp.start.size}\n"]
     for k in range(4):
         out += [arr("int", f"LTDP_take{k}", jp.take[k]),
-                arr("casadi_real", f"LTDP_scale{k}", jp.scale[k], ca_)]
+                arr("casadi_real", f"LTDP_scale{k}", jp.scale[k])]
     out.append("static const int* LTDP_take[4] = {LTDP_take0, LTDP_take1, LTDP_take2, "
                "LTDP_take3};\nstatic const casadi_real* LTDP_scale[4] = {LTDP_scale0, "
                "LTDP_scale1, LTDP_scale2, LTDP_scale3};\n")
@@ -628,9 +742,8 @@ def program(model, jacobian_program, name):
         size = _buffer(groups)
         rows = []
         for g in groups:
-            kname = f"{name}_k{g.index}_{kind}"
-            if kind == "jac" and g.f is res_f[g.index]:
-                kname = f"{name}_k{g.index}_res"
+            kname = names[g.index, "res" if kind == "res" or g.f is res_f[g.index]
+                          else "jac"]
             pair = f"0, {kname}" if kname.endswith("_res") else f"{kname}, 0"
             rows.append(f"  {{{pair}, {g.n}, {g.lanes}, {g.gather.shape[0]}, {g.n_out}, "
                         f"{g.n_val}, {g.base}, {g.a_offset}, LTDP_G{g.index}}}")
@@ -663,8 +776,9 @@ def program(model, jacobian_program, name):
     dense = [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(nx, 1), ca.Sparsity.dense(nz, 1),
              ca.Sparsity.dense(np_, 1)]
     res_name, jac_name = f"{name}_res", f"{name}_jac"
-    out.append(_interface(res_name, dense, dense[1:3], (4, 2, sum(work["res"][:2])),
-                          sparsity(model)))
+    res_jac = sparsity(model)
+    out.append(_interface(res_name, dense, dense[1:3], (4, 2, sum(work["res"][:2])), data,
+                          res_jac))
     out.append(f"""int {res_name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
            casadi_real* w, int mem) {{
   casadi_int i;
@@ -675,7 +789,7 @@ def program(model, jacobian_program, name):
   return 0;
 }}
 """)
-    out.append(_interface(jac_name, dense, jp.sparsity, (4, 4, sum(work["jac"]))))
+    out.append(_interface(jac_name, dense, jp.sparsity, (4, 4, sum(work["jac"])), data))
     out.append(f"""int {jac_name}(const casadi_real** arg, casadi_real** res, casadi_int* iw,
            casadi_real* w, int mem) {{
   casadi_int i;
@@ -685,5 +799,10 @@ def program(model, jacobian_program, name):
   return 0;
 }}
 """)
+    out.append(_integrator_functions(res_name, jac_name, dense, res_jac, jp.sparsity,
+                                     (sum(work["res"][:2]), sum(work["jac"])), data))
     files[f"{name}_fused.c"] = "".join(out).replace("LTDP_", f"{name}_")
-    return Program(files, res_name, jac_name, f"{name}_set_threads")
+    kinds[f"{name}_fused.c"] = "dispatch"
+    labels[f"{name}_fused.c"] = "dispatch"
+    return Program(files, kinds, labels, {f"{name}_data.bin": data.bytes()}, res_name,
+                   jac_name, f"{name}_set_threads")

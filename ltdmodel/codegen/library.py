@@ -12,10 +12,13 @@ seconds at ``-O2`` with
 shared notes casadi-idas.md).  ``-ffast-math`` is never used: linked in one step with
 ``-shared`` it turns on flush-to-zero for the whole process.
 
-With the vectorised kernels (the default), ``daeF`` and ``jacF`` are thin MX wrappers of
-the fused program (:mod:`ltdmodel.codegen.fused`: the whole residual and Jacobian in one C
-function each, on one or two threads, :func:`set_threads`), unless a template has no
-kernel; ``fused=False`` (or a sensitivity library) keeps the MX graph of the kernels.
+With the vectorised kernels (the default), ``dae``, ``daeF`` and ``jacF`` are C functions
+of the fused program (:mod:`ltdmodel.codegen.fused`: the whole residual and Jacobian in one
+C function each, on one or two threads, :func:`set_threads`; no MX glue), unless a
+template has no kernel; ``fused=False`` (or a sensitivity library) keeps the MX graph of
+the kernels.  The fused program's kernels are compiled once per C text, flags and
+compiler and kept in :data:`KERNEL_STORE` beside the libraries, each kind of file at its
+level (:data:`FUSED_LEVELS`).
 
 The flat layout (:func:`dae_function`, ``codegen={"layout": "flat"}``, kept for
 comparison) generates the flattened SX of :meth:`Model.dae`.  Both rely on this:
@@ -59,13 +62,37 @@ from ltdmodel import config
 from ltdmodel.config import CHUNK, FLAGS, GROUPED_FLAGS, SENSITIVITY_FLAGS, cache_dir
 
 #: version of the generated layout, part of the cache key
-LAYOUT = 13
+LAYOUT = 14
+#: the optimisation level of each kind of C file of the fused program (its kernels'
+#: residual and Jacobian files, its dispatch file), replacing GROUPED_FLAGS' -O; part of
+#: the cache key.  No level or flag here changes a value (no -ffast-math, no contraction;
+#: -O1 vectorises the omp simd loops as -O2 does).  The residual kernels at -O1: the
+#: same daeF time; the Jacobian kernels at -O2 without gcc's global CSE and with one
+#: register-allocation region (about a quarter less of gcc's time on their long
+#: straight-line loops): the same jacF time; at -O1 they, or the dispatch file (the chain
+#: program's loop), made jacF slower (benchmarks/bench_build_cold.py --runtime, its results file)
+FUSED_LEVELS = (("res", "-O1"), ("jac", "-O2 -fno-gcse -fira-region=one"),
+                ("dispatch", "-O2"))
+#: the folder of the compiled kernels (object files by their C and flags), beside the
+#: libraries
+KERNEL_STORE = "kernels"
 #: version of the sensitivity libraries' layout, part of their cache key
 SENSITIVITY_LAYOUT = 8
 
-#: counters for tests and benchmarks: compiler invocations, cache hits, failures
+#: counters for tests and benchmarks: compiler invocations, cache hits, failures; ``gcc``:
+#: one row per compiler run of this process (file, bytes, wall s, CPU s of the child),
+#: ``c_phases``: the C phase's parts (s), ``labels``: what each fused file is, for
+#: benchmarks/bench_build_cold.py; the kernels found in and put into the store
 stats = {"compiles": 0, "cache_hits": 0, "failures": 0, "compile_time": 0.0,
-         "kernel_compile_time": 0.0}
+         "kernel_compile_time": 0.0, "gcc": [], "c_phases": {}, "kernels_stored": 0,
+         "kernels_found": 0, "labels": {}}
+
+
+def _clock(part, t0):
+    """Add the time since ``t0`` to ``stats["c_phases"][part]``; returns now."""
+    now = time.perf_counter()
+    stats["c_phases"][part] = stats["c_phases"].get(part, 0.0) + now - t0
+    return now
 
 _IN = ["t", "x", "z", "p", "u"]
 #: the generated functions whose Jacobian sparsity the library carries
@@ -157,27 +184,58 @@ def _failure(compiler, proc):
                                                              "no output")
 
 
-def _compile_parallel(compiler, flags, sources):
-    """Object files of the C ``sources``, compiled as many at a time as there are CPUs;
-    raises :class:`CompileFailed` with the compiler's message."""
-    pending, running, objects = list(sources), [], []
+def _compile_parallel(compiler, flags, sources, flags_of=None):
+    """Object files of the C ``sources``, compiled as many at a time as there are CPUs,
+    the largest first (so that the last run to end is a small one); ``flags_of``: a
+    source's own flags instead of ``flags``.  Raises :class:`CompileFailed` with the
+    compiler's message.  Each run's wall and CPU time go to ``stats["gcc"]``."""
+    objects = [src[:-2] + ".o" for src in sources]
+    pending = sorted(zip(sources, objects), key=lambda so: -os.path.getsize(so[0]))
+    running = []  # (process, source, its output's file, start)
     width = max(1, os.cpu_count() or 1)
-    while pending or running:
-        while pending and len(running) < width:
-            src = pending.pop(0)
-            obj = src[:-2] + ".o"
-            objects.append(obj)
-            running.append(subprocess.Popen([compiler, *flags, "-fPIC", "-c", src, "-o", obj],
-                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                            text=True))
-        proc = running.pop(0)
-        out, err = proc.communicate()
-        if proc.returncode != 0:
-            for p in running:
-                p.kill()
-            raise CompileFailed(_failure(compiler, subprocess.CompletedProcess(
-                proc.args, proc.returncode, out, err)))
+    try:
+        while pending or running:
+            while pending and len(running) < width:
+                src, obj = pending.pop(0)
+                own = (flags_of or {}).get(src, flags)
+                log = open(src + ".log", "w+")  # noqa: SIM115 - closed when it ends
+                # in the source's folder: the files it includes by name (.incbin) are there
+                proc = subprocess.Popen([compiler, *own, "-fPIC", "-c", os.path.abspath(src),
+                                         "-o", os.path.abspath(obj)],
+                                        stdout=log, stderr=subprocess.STDOUT,
+                                        cwd=os.path.dirname(os.path.abspath(src)))
+                running.append((proc, src, log, time.perf_counter()))
+            _reap(compiler, running)
+    finally:
+        for proc, _, log, _ in running:
+            proc.kill()
+            proc.wait()
+            log.close()
     return objects
+
+
+def _reap(compiler, running):
+    """Wait until a compiler run of ``running`` ends (polled: waiting for any child would
+    reap other parts' children), record it in ``stats["gcc"]`` and remove it; raises
+    :class:`CompileFailed` if it failed."""
+    k = 0
+    while True:
+        pid, status, usage = os.wait4(running[k][0].pid, os.WNOHANG)
+        if pid:
+            break
+        k = (k + 1) % len(running)
+        if not k:
+            time.sleep(0.002)
+    proc, src, log, t0 = running.pop(k)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    stats["gcc"].append((os.path.basename(src), os.path.getsize(src),
+                         time.perf_counter() - t0, usage.ru_utime + usage.ru_stime))
+    log.seek(0)
+    out = log.read()
+    log.close()
+    if proc.returncode != 0:
+        raise CompileFailed(_failure(compiler, subprocess.CompletedProcess(
+            proc.args, proc.returncode, out, "")))
 
 
 def _build(key, functions, compiler, flags, directory):
@@ -202,29 +260,14 @@ def _build(key, functions, compiler, flags, directory):
         directory.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=directory) as tmp:
             fs, objects, libs = functions(tmp)
-            # one C file for the Functions, and one of its own for each list among them
-            # (large ones, compiled in parallel)
-            files = [[f for f in fs if not isinstance(f, list)]]
-            files += [f for f in fs if isinstance(f, list)]
-            sources = []
-            for i, group in enumerate(files):
-                cg = ca.CodeGenerator(f"ltd_{key}_{i}.c", {"with_header": False})
-                for f in group:
-                    # the Jacobian sparsity of the oracle and of the functions the
-                    # integrator takes from it goes into the library, or CasADi takes an
-                    # external's as dense: without daeF's, building the integrator of the
-                    # 848-vehicle train took 3.5 s (a dense 3,391 x 8,517 pattern)
-                    cg.add(f, f.name() in _WITH_SPARSITY)
-                sources.append(cg.generate(tmp + os.sep))
-            out = Path(tmp) / lib.name
             stats["compiles"] += 1
-            objects = _compile_parallel(compiler, flags, sources) + list(objects)
-            proc = subprocess.run([compiler, "-shared", *objects, "-o", str(out), *libs],
-                                  capture_output=True, text=True)
-            if proc.returncode != 0 or not out.exists():
-                stats["failures"] += 1
-                return None, _failure(compiler, proc)
-            os.replace(out, lib)  # atomic: concurrent runs never load a partial file
+            if fs is None:  # the library is made: objects[0] (the fused program's)
+                os.replace(objects[0], lib)  # atomic: concurrent runs never load a part
+            else:
+                failed = _glue(key, fs, objects, libs, compiler, flags, tmp, lib)
+                if failed:
+                    stats["failures"] += 1
+                    return None, failed
     except CompileFailed as err:
         stats["failures"] += 1
         return None, str(err)
@@ -233,7 +276,41 @@ def _build(key, functions, compiler, flags, directory):
         return None, f"code generation failed: {str(err).splitlines()[-1][:200]}"
     finally:
         stats["compile_time"] += time.perf_counter() - tb
-    return ca.external("dae", str(lib)), f"compiled {lib} in {time.perf_counter() - tb:.2f} s"
+    t0 = time.perf_counter()
+    f = ca.external("dae", str(lib))
+    _clock("load", t0)
+    return f, f"compiled {lib} in {time.perf_counter() - tb:.2f} s"
+
+
+def _glue(key, fs, objects, libs, compiler, flags, tmp, lib):
+    """Generate the Functions ``fs`` as C, compile them and link them with ``objects``
+    into ``lib``; None, or what failed."""
+    t0 = time.perf_counter()
+    # one C file for the Functions, and one of its own for each list among them (large
+    # ones, compiled in parallel)
+    files = [[f for f in fs if not isinstance(f, list)]]
+    files += [f for f in fs if isinstance(f, list)]
+    sources = []
+    for i, group in enumerate(files):
+        cg = ca.CodeGenerator(f"ltd_{key}_{i}.c", {"with_header": False})
+        for f in group:
+            # the Jacobian sparsity of the oracle and of the functions the integrator
+            # takes from it goes into the library, or CasADi takes an external's as
+            # dense: without daeF's, building the integrator of the 848-vehicle train took
+            # 3.5 s (a dense 3,391 x 8,517 pattern)
+            cg.add(f, f.name() in _WITH_SPARSITY)
+        sources.append(cg.generate(tmp + os.sep))
+    out = Path(tmp) / lib.name
+    t0 = _clock("glue C", t0)
+    objects = _compile_parallel(compiler, flags, sources) + list(objects)
+    t0 = _clock("glue gcc", t0)
+    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(out), *libs],
+                          capture_output=True, text=True)
+    _clock("link", t0)
+    if proc.returncode != 0 or not out.exists():
+        return _failure(compiler, proc)
+    os.replace(out, lib)  # atomic: concurrent runs never load a partial file
+    return None
 
 
 def _grouped_functions(model, kernel=None, chain=None):
@@ -277,13 +354,16 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     from ltdmodel.codegen import kernels
 
     vec_flags, libs = kernels.vector_flags(compiler)
+    t0 = time.perf_counter()
     program = _program(model)
+    t0 = _clock("chain program", t0)
     if fused and not derivatives:
         from ltdmodel.codegen import fused as fusedmod
 
         try:
-            return _fused_functions(model, key, compiler, (*flags, *vec_flags), libs, tmp,
-                                    fusedmod.program(model, program, f"ltd{key}"))
+            fp = fusedmod.program(model, program, f"ltd{key}")
+            _clock("kernels C", t0)
+            return _fused_library(compiler, (*flags, *vec_flags), libs, tmp, fp)
         except fusedmod.NotFused:
             pass  # a template without a kernel: the MX graph of the kernels below
     # what the kernels evaluate: every template in daeF; in jacF the templates with a
@@ -334,35 +414,79 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     return fs, objects, libs
 
 
-def _fused_functions(model, key, compiler, flags, libs, tmp, fp):
-    """dae, daeF and jacF calling the fused program ``fp`` (a
-    :class:`ltdmodel.codegen.fused.Program`), its C files compiled in parallel into
-    objects of ``tmp``: returns (Functions, objects, link libraries)."""
-    sources = []
+def level_flags(flags, kind):
+    """``flags`` with the optimisation level of :data:`FUSED_LEVELS` for a fused program's
+    file of ``kind``."""
+    level = dict(FUSED_LEVELS)[kind].split()  # "-O2" or "-O2 -fno-gcse": a level, flags
+    return (*level, *(f for f in flags if not f.startswith("-O")))
+
+
+def _fused_objects(compiler, flags, fp, tmp):
+    """The object files of the fused program ``fp``: each kernel's from the store of
+    compiled kernels (:data:`KERNEL_STORE` beside the libraries, by a hash of its C, the
+    compiler and the flags) when it is there, else compiled with the dispatch file (in
+    parallel) and put there.  The dispatch file, which has the train's tables, is always
+    compiled."""
+    from ltdmodel.codegen.kernels import compiler_identity
+
+    store = Path(tmp).parent / KERNEL_STORE
+    objects, sources, flags_of, keep = [], [], {}, {}
+    stats["labels"].update(fp.labels)
+    for fname, data in fp.data.items():  # the dispatch file's tables (its .incbin)
+        (Path(tmp) / fname).write_bytes(data)
     for fname, text in fp.files.items():
-        path = Path(tmp) / fname
-        path.write_text(text)
-        sources.append(str(path))
+        kind = fp.kinds[fname]
+        own = level_flags(flags, kind)
+        src = str(Path(tmp) / fname)
+        if kind != "dispatch":
+            h = hashlib.sha256(repr((text, own, compiler_identity(compiler))).encode())
+            stored = store / f"{fname[:-2]}_{h.hexdigest()[:16]}.o"
+            if stored.exists():
+                objects.append(str(stored))
+                stats["kernels_found"] += 1
+                continue
+            keep[src[:-2] + ".o"] = stored
+        Path(src).write_text(text)
+        sources.append(src)
+        flags_of[src] = own
+    for obj in _compile_parallel(compiler, flags, sources, flags_of):
+        if obj in keep:
+            try:
+                store.mkdir(exist_ok=True)
+                os.replace(obj, keep[obj])  # atomic: a concurrent build reads all or nothing
+                obj = str(keep[obj])
+                stats["kernels_stored"] += 1
+            except OSError:
+                pass  # a read-only cache: linked from the scratch folder
+        objects.append(obj)
+    return objects
+
+
+def _fused_library(compiler, flags, libs, tmp, fp):
+    """The library of the fused program ``fp`` (a :class:`ltdmodel.codegen.fused.Program`,
+    with dae, daeF and jacF of its own), its C files compiled in parallel (the kernels
+    found in the store of compiled kernels taken from there) and linked in ``tmp``:
+    returns (None, [the library], []) (:func:`_build`: no Functions to generate)."""
     libs = (*libs, "-lpthread", "-ldl")
     tk = time.perf_counter()
-    objects = _compile_parallel(compiler, flags, sources)
-    so = Path(tmp) / "fused.so"
-    proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise CompileFailed(_failure(compiler, proc))
+    store = Path(tmp).parent / KERNEL_STORE
+    for attempt in (0, 1):
+        t0 = time.perf_counter()
+        objects = _fused_objects(compiler, flags, fp, tmp)
+        t0 = _clock("kernels gcc", t0)
+        so = Path(tmp) / "fused.so"
+        proc = subprocess.run([compiler, "-shared", *objects, "-o", str(so), *libs],
+                              capture_output=True, text=True)
+        _clock("kernels link", t0)
+        if proc.returncode == 0:
+            break
+        stored = [o for o in objects if Path(o).parent == store]
+        if attempt or not stored:
+            raise CompileFailed(_failure(compiler, proc))
+        for o in stored:  # a damaged stored kernel: compiled again, once
+            Path(o).unlink(missing_ok=True)
     stats["kernel_compile_time"] += time.perf_counter() - tk
-    res, jac = ca.external(fp.residual, str(so)), ca.external(fp.jacobian, str(so))
-    t, x, z, p, u = (ca.MX.sym(n, s) for n, s in
-                     zip(_IN, (1, model.nx, model.nz, model.np, 0)))
-    daeF = ca.Function("daeF", [t, x, z, p, u], res(t, x, z, p), _IN, ["ode", "alg"])
-    jacF = ca.Function("jacF", [t, x, z, p, u], jac(t, x, z, p), _IN,
-                       [s.replace(":", "_") for s in _JAC])
-    o = [ca.MX.sym(n, daeF.sparsity_in(k)) for k, n in enumerate(_IN)]
-    ode, alg = daeF(*o)
-    dae = ca.Function("dae", o, [ode, alg, ca.MX(0, 1), ca.MX(0, 1)], ca.dyn_in(),
-                      ca.dyn_out())
-    return (dae, daeF, jacF), objects, list(libs)
+    return None, [str(so)], []
 
 
 def _program(model):
@@ -479,16 +603,23 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True, fused=
         elif kernels:
             from ltdmodel.codegen.fused import source_version
             h.update(source_version().encode())
+            h.update(repr(FUSED_LEVELS).encode())
         return h.hexdigest()[:24]
 
-    return model.function(("codegen-key", compiler, tuple(flags), kernels)
-                          + (() if fused or not kernels else ("mx",)), key)
+    return model.function(_key_memo(compiler, flags, kernels, fused), key)
+
+
+def _key_memo(compiler, flags, kernels, fused=True):
+    """Under what the model keeps its :func:`grouped_key`."""
+    return (("codegen-key", compiler, tuple(flags), kernels)
+            + ((FUSED_LEVELS,) if fused and kernels else ())
+            + (() if fused or not kernels else ("mx",)))
 
 
 def restore_key(model, key, compiler="gcc", flags=GROUPED_FLAGS, kernels=True):
     """Give ``model`` its :func:`grouped_key` without computing it (a model restored from
     the model cache, ltdmodel.codegen.model_cache, whose key was saved with it)."""
-    model.function(("codegen-key", compiler, tuple(flags), kernels), lambda: key)
+    model.function(_key_memo(compiler, flags, kernels), lambda: key)
 
 
 def library_path(key, directory=None):
