@@ -215,6 +215,26 @@ def markdown(runs):
     return "\n".join(out)
 
 
+DOC = Path(__file__).resolve().parent.parent / "docs" / "architecture.md"
+JSON = Path(__file__).resolve().parent / "results" / "bench_fused.json"
+DOC_BEGIN = "<!-- bench_fused:begin (generated: bench_fused.py --write-docs) -->"
+DOC_END = "<!-- bench_fused:end -->"
+
+
+def docs_block(results):
+    """docs/architecture.md's block: the run's date and load, then :func:`markdown`."""
+    return (f"One run of `benchmarks/bench_fused.py` ({results['date']}, load average "
+            f"{results['load_start']} at the start; `benchmarks/results/bench_fused.txt`).\n\n"
+            + markdown(results["runs"]))
+
+
+def write_docs(path=DOC):
+    text = path.read_text()
+    a, b = text.index(DOC_BEGIN) + len(DOC_BEGIN), text.index(DOC_END)
+    path.write_text(text[:a] + "\n" + docs_block(json.loads(JSON.read_text())) + "\n"
+                    + text[b:])
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", default=",".join(CASES))
@@ -226,7 +246,12 @@ def main():
                     "paths interleaved (writes OUT_calls.txt and .json)")
     ap.add_argument("--markdown", metavar="JSON", help="print the docs' table of a results "
                     "file and exit")
+    ap.add_argument("--write-docs", action="store_true", help="only regenerate "
+                    "docs/architecture.md's block from benchmarks/results/bench_fused.json")
     a = ap.parse_args()
+    if a.write_docs:
+        write_docs()
+        return
     if a.markdown:
         print(markdown(json.loads(Path(a.markdown).read_text())["runs"]))
         return
@@ -237,14 +262,16 @@ def main():
         Path(a.out + "_calls.txt").write_text("\n".join(lines) + "\n")
         Path(a.out + "_calls.json").write_text(json.dumps({"cases": out}, indent=1) + "\n")
         return
-    say(f"bench_fused ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-        f"{os.cpu_count()} cores, shared; {load()} at the start)")
+    date = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
+    load_start = " ".join(f"{v:.2f}" for v in os.getloadavg())
+    say(f"bench_fused ({date}, {os.cpu_count()} cores, shared; {load()} at the start)")
     runs = [case(c, a.wagons, a.at) for c in a.cases.split(",")]
     if a.big:
         runs.append(big())
     say(f"done; {load()}")
     Path(a.out + ".txt").write_text("\n".join(lines) + "\n")
-    Path(a.out + ".json").write_text(json.dumps({"runs": runs}, indent=1) + "\n")
+    Path(a.out + ".json").write_text(json.dumps(
+        {"date": date, "load_start": load_start, "runs": runs}, indent=1) + "\n")
 
 
 if __name__ == "__main__":

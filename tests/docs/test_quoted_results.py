@@ -302,3 +302,14 @@ def test_the_passes_cost_table_is_that_of_bench_grouping_json():
     assert all(r["identical"] for r in results.values())
     doc = (ROOT / "docs" / "architecture.md").read_text()
     assert bench.table(results) in doc
+
+
+def test_the_fused_program_table_is_that_of_bench_fused_json():
+    """docs/architecture.md's "The fused program, measured" block is generated from
+    benchmarks/results/bench_fused.json (benchmarks/bench_fused.py --write-docs)."""
+    import benchmarks.bench_fused as bench
+
+    results = json.loads(bench.JSON.read_text())
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.DOC_BEGIN) + len(bench.DOC_BEGIN):doc.index(bench.DOC_END)]
+    assert block.strip() == bench.docs_block(results).strip()
