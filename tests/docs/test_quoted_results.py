@@ -313,3 +313,16 @@ def test_the_fused_program_table_is_that_of_bench_fused_json():
     doc = bench.DOC.read_text()
     block = doc[doc.index(bench.DOC_BEGIN) + len(bench.DOC_BEGIN):doc.index(bench.DOC_END)]
     assert block.strip() == bench.docs_block(results).strip()
+
+
+def test_the_848_vehicle_state_order_runs_quoted_are_the_committed_ones():
+    """docs/architecture.md's reading of the 848-vehicle run in two state orders quotes
+    benchmarks/results/bench_848_order.json."""
+    runs = json.loads((ROOT / "benchmarks" / "results" / "bench_848_order.json").read_text())[
+        "runs"]
+    flat, ordered = runs
+    doc = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
+    for r in (flat, ordered):
+        us = 1e6 * r["integration_s"] / r["steps"]
+        assert f"{r['steps']:,} steps at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc \
+            or f"{r['steps']:,} at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc, r
