@@ -381,19 +381,9 @@ class Program:
     set_threads: str
 
 
-def program(model, jacobian_program, name):
-    """The fused residual ``NAME_res(t, x, z, p) -> (ode, alg)`` and Jacobian
-    ``NAME_jac(t, x, z, p) -> (ode/x, alg/x, ode/z, alg/z)`` of ``model`` (scaled as
-    :meth:`Model.dae`; ``jacobian_program``: its :class:`JacobianProgram`) as C files:
-    one per kernel (a template's residual, and its outputs and Jacobian values if it has
-    a derivative) and one of the dispatch (pool, index tables, chain).  Raises
-    :class:`NotFused` when a template has no kernel."""
-    gd = model.grouped
-    jp = jacobian_program
-    nom = np.asarray(model.state_nominal, dtype=float)
-    nx, nz, np_ = gd.nx, gd.nz, gd.np
-    levels = sorted({g.level for g in gd.groups})
-    funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
+def _kernel_files(gd, funcs):
+    """One C file per kernel, named by its C: ``(files, kinds, labels, declarations,
+    names)``, ``names[group index, kind]`` the kernel's C name."""
     files, kinds, labels, decls, names = {}, {}, {}, {}, {}
     for fr, fj in zip(funcs["res"], funcs["jac"]):
         for kind, fg in (("res", fr), ("jac", fj)):
@@ -422,20 +412,22 @@ def program(model, jacobian_program, name):
             names[fg.index, kind] = kname
             decls[kname] = (f"{HIDDEN} void {kname}({inputs}, casadi_real* restrict y, "
                             "casadi_int n);\n")
+    return files, kinds, labels, decls, names
 
-    out = [HEAD.replace("{block}", str(BLOCK)), "".join(decls.values())]
-    data = _Data()
-    arr = data.array
-    out.append(DATA)
-    out += [arr("casadi_real", "LTDP_nom", nom),
-            arr("casadi_real", "LTDP_inv", 1.0 / nom),
-            arr("casadi_real", "LTDP_constants", gd.constants),
-            arr("int", "LTDP_ode", gd.ode_index), arr("int", "LTDP_alg", gd.alg_index),
-            f"#define LTDP_nx {nx}\n#define LTDP_nz {nz}\n#define LTDP_np {np_}\n"
-            f"#define LTDP_nconst {gd.constants.size}\n"]
+
+def _model_tables(model, jp, funcs, arr):
+    """The dispatch file's tables of the model (scales, constants, constant groups, index
+    tables, the chain program), each ``arr``'s pointer into the data block."""
+    gd = model.grouped
+    nom = np.asarray(model.state_nominal, dtype=float)
+    out = [arr("casadi_real", "LTDP_nom", nom),
+           arr("casadi_real", "LTDP_inv", 1.0 / nom),
+           arr("casadi_real", "LTDP_constants", gd.constants),
+           arr("int", "LTDP_ode", gd.ode_index), arr("int", "LTDP_alg", gd.alg_index),
+           f"#define LTDP_nx {gd.nx}\n#define LTDP_nz {gd.nz}\n#define LTDP_np {gd.np}\n"
+           f"#define LTDP_nconst {gd.constants.size}\n"]
     cpos, cval = constant_groups(model)
-    out += [arr("int", "LTDP_cpos", cpos if cpos.size else np.zeros(1, dtype=int)),
-            arr("casadi_real", "LTDP_cval", cval if cval.size else np.zeros(1)),
+    out += [arr("int", "LTDP_cpos", cpos), arr("casadi_real", "LTDP_cval", cval),
             f"#define LTDP_ncgroup {cpos.size}\n"]
     for g in funcs["res"]:
         out.append(arr("int", f"LTDP_G{g.index}", block_major(g.gather)))
@@ -449,7 +441,15 @@ def program(model, jacobian_program, name):
     out.append("static const int* LTDP_take[4] = {LTDP_take0, LTDP_take1, LTDP_take2, "
                "LTDP_take3};\nstatic const casadi_real* LTDP_scale[4] = {LTDP_scale0, "
                "LTDP_scale1, LTDP_scale2, LTDP_scale3};\n")
-    work, tables = {}, {}
+    return out
+
+
+def _schedules(gd, jp, funcs, names, arr):
+    """Each function's table of groups and its phases of tasks: ``(C, work, phases)``,
+    ``work[kind]`` the sizes of W, the two threads' block buffers, the Jacobian values and
+    the chain buffer, ``phases[kind]`` their count."""
+    levels = sorted({g.level for g in gd.groups})
+    out, work, tables = [], {}, {}
     res_f = {g.index: g.f for g in funcs["res"]}
     for kind, groups in funcs.items():
         size = _buffer(groups)
@@ -475,6 +475,26 @@ def program(model, jacobian_program, name):
         n_values = jp.n_values if kind == "jac" else 0
         n_buffer = jp.n_buffer if kind == "jac" else 0
         work[kind] = (gd.n_work, 2 * size, max(n_values, 1) if kind == "jac" else 0, n_buffer)
+    return out, work, tables
+
+
+def program(model, jacobian_program, name):
+    """The fused residual ``NAME_res(t, x, z, p) -> (ode, alg)`` and Jacobian
+    ``NAME_jac(t, x, z, p) -> (ode/x, alg/x, ode/z, alg/z)`` of ``model`` (scaled as
+    :meth:`Model.dae`; ``jacobian_program``: its :class:`JacobianProgram`) as C files:
+    one per kernel (a template's residual, and its outputs and Jacobian values if it has
+    a derivative) and one of the dispatch (pool, index tables, chain).  Raises
+    :class:`NotFused` when a template has no kernel."""
+    gd = model.grouped
+    jp = jacobian_program
+    nx, nz, np_ = gd.nx, gd.nz, gd.np
+    funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
+    files, kinds, labels, decls, names = _kernel_files(gd, funcs)
+    data = _Data()
+    out = [HEAD.replace("{block}", str(BLOCK)), "".join(decls.values()), DATA]
+    out += _model_tables(model, jp, funcs, data.array)
+    schedules, work, tables = _schedules(gd, jp, funcs, names, data.array)
+    out += schedules
     out.append(POOL)
 
     def job(kind):
