@@ -1,6 +1,9 @@
 """Reading the files a user gives (consists, catalogues, tracks, records): every problem,
-decoding included, is an :class:`~ltdmodel.errors.InputFileError` naming the file."""
+decoding included, is an :class:`~ltdmodel.errors.InputFileError` naming the file; and
+the caches' two file operations (:func:`write_atomic`, :func:`evict_least_recent`)."""
 
+import os
+import tempfile
 from pathlib import Path
 
 from ltdmodel.errors import InputFileError
@@ -26,3 +29,34 @@ def read_text(path, what="file", name=None):
         raise InputFileError(name, f"not UTF-8 text: byte {data[err.start]:#04x} at offset "
                                    f"{err.start} (a binary file?); a {what} is text",
                              line) from None
+
+
+def write_atomic(path, data):
+    """Write ``data`` (bytes) to ``path`` atomically: a concurrent run reads the old file,
+    the new one or none, never a part; readable by all, as the libraries beside it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def evict_least_recent(folder, pattern, keep, suffixes=()):
+    """Remove all but the ``keep`` most recently used (modified or touched) files of
+    ``folder`` matching ``pattern``, each with its companions of the same name and
+    ``suffixes``."""
+    used = {}
+    for p in Path(folder).glob(pattern):
+        try:
+            used[p] = p.stat().st_mtime_ns
+        except OSError:  # removed meanwhile by another run
+            pass
+    for old in sorted(used, key=used.get, reverse=True)[keep:]:
+        for path in (old, *(old.with_suffix(x) for x in suffixes)):
+            path.unlink(missing_ok=True)

@@ -31,7 +31,6 @@ import hashlib
 import os
 import pickle
 import platform
-import tempfile
 import warnings
 from functools import cache
 from pathlib import Path
@@ -46,6 +45,7 @@ from ltdmodel.compiler.assemble import VarInfo
 from ltdmodel.compiler.model import Model
 from ltdmodel.config import MODEL_CACHE_ENTRIES, MODEL_CACHE_SOURCES, model_cache_dir
 from ltdmodel.errors import ModelError
+from ltdmodel.files import evict_least_recent, write_atomic
 from ltdmodel.modelling import constraints
 from ltdmodel.modelling.component import Parameter
 
@@ -96,16 +96,6 @@ def _paths(k, directory=None):
     return folder / f"{k}.pkl", folder / f"{k}.sx"
 
 
-def _write(path, data):
-    """Write ``data`` (bytes) to ``path`` atomically (concurrent runs never read a part)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".")
-    with os.fdopen(fd, "wb") as f:
-        f.write(data)
-    os.chmod(tmp, 0o644)  # as the libraries beside it (mkstemp makes it private)
-    os.replace(tmp, path)
-
-
 def save(k, model, extra=None, directory=None):
     """Keep ``model`` (compiled, its library built) and ``extra`` under key ``k``."""
     symbolic = ca.Function("model", [model.x, model.z, model.p, model.t],
@@ -126,25 +116,11 @@ def save(k, model, extra=None, directory=None):
         "extra": extra,
     }
     pkl, sx = _paths(k, directory)
-    _write(sx, symbolic)
-    _write(pkl, pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))  # last: the marker
+    write_atomic(sx, symbolic)
+    write_atomic(pkl, pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))  # the marker, last
     stats["saves"] += 1
-    _evict(pkl.parent)
-
-
-def _evict(folder, keep=None):
-    """Remove all but the ``keep`` (default ``MODEL_CACHE_ENTRIES``) most recently used
-    entries of ``folder`` (a hit touches its entry)."""
-    keep = MODEL_CACHE_ENTRIES if keep is None else keep
-    used = {}
-    for p in folder.glob("*.pkl"):
-        try:
-            used[p] = p.stat().st_mtime_ns
-        except OSError:  # removed meanwhile by another run
-            pass
-    for old in sorted(used, key=used.get, reverse=True)[keep:]:
-        for path in (old, old.with_suffix(".sx")):
-            path.unlink(missing_ok=True)
+    # a hit touches its entry: the least recently used go
+    evict_least_recent(pkl.parent, "*.pkl", MODEL_CACHE_ENTRIES, suffixes=(".sx",))
 
 
 def _bad(k, directory, why):

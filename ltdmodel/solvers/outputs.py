@@ -29,8 +29,8 @@ the times.
 import contextlib
 import functools
 import hashlib
+import io
 import os
-import tempfile
 import threading
 import zipfile
 from collections import OrderedDict, deque
@@ -51,6 +51,7 @@ from ltdmodel.config import (
     program_cache_dir,
     program_cache_enabled,
 )
+from ltdmodel.files import evict_least_recent, write_atomic
 from ltdmodel.solvers.forked import default_workers, in_forks
 from ltdmodel.solvers.vectorised import Program
 
@@ -107,37 +108,17 @@ def cached_program(f, folder=None):
     if prog.supported:
         try:
             _save_code(path, prog.code)
-            _evict(path.parent)
+            evict_least_recent(path.parent, "*.npz", OUTPUT_PROGRAM_ENTRIES)
         except OSError:
             pass  # a read-only cache: the program is built again next time
     return prog
 
 
 def _save_code(path, code):
-    """Write ``code`` to ``path`` atomically (a concurrent run never reads a part)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **code)
-        os.chmod(tmp, 0o644)  # as the libraries beside it (mkstemp makes it private)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
-def _evict(folder):
-    """Remove all but the OUTPUT_PROGRAM_ENTRIES most recently used programs of
-    ``folder``."""
-    used = {}
-    for p in folder.glob("*.npz"):
-        try:
-            used[p] = p.stat().st_mtime_ns
-        except OSError:  # removed meanwhile by another run
-            pass
-    for old in sorted(used, key=used.get, reverse=True)[OUTPUT_PROGRAM_ENTRIES:]:
-        old.unlink(missing_ok=True)
+    """Write the program's arrays ``code`` to ``path`` as an .npz, atomically."""
+    buf = io.BytesIO()
+    np.savez(buf, **code)
+    write_atomic(path, buf.getvalue())
 
 
 class Selection:
