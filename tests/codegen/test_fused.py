@@ -16,7 +16,8 @@ import ltdmodel as ltd
 from ltdmodel import config
 from ltdmodel.codegen import fused, library
 from ltdmodel.errors import ModelError
-from ltdmodel.modelling.translational import Compliant, Damper, Mass, Spring, SpringDamper
+from ltdmodel.modelling.translational import Compliant, Mass
+from tests.solvers.test_sensitivity import damped_chain_system
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler")
 
@@ -46,18 +47,7 @@ def wedge_pneumatic_service():
 def maxwell_chain(n=4):
     """Masses, spring-dampers and a Maxwell element, whose inner node is an algebraic
     unknown (nz > 0: the alg output and the z blocks of the Jacobian)."""
-    sys = ltd.System("chain")
-    ms = [sys.add(Mass(f"m{i}", m=1000.0 * (1 + 0.2 * i), v0=1.0 if i == 0 else 0.0))
-          for i in range(n)]
-    for i in range(n - 2):
-        e = sys.add(SpringDamper(f"e{i}", c=1e6 * (1 + 0.1 * i), d=5e3))
-        sys.connect(ms[i].flange_b, e.flange_a)
-        sys.connect(e.flange_b, ms[i + 1].flange_a)
-    sp, da = sys.add(Spring("mx_spring", c=2e6)), sys.add(Damper("mx_damper", d=2e4))
-    sys.connect(ms[n - 2].flange_b, sp.flange_a)
-    sys.connect(sp.flange_b, da.flange_a)
-    sys.connect(da.flange_b, ms[n - 1].flange_a)
-    return sys
+    return damped_chain_system(n)
 
 
 def points(model, n=3):

@@ -11,6 +11,11 @@ TIGHT = {"reltol": 1e-10, "abstol": 1e-12}
 
 
 def damped_chain(n=5):
+    """:func:`damped_chain_system`, compiled."""
+    return ltd.compile(damped_chain_system(n))
+
+
+def damped_chain_system(n=5):
     """n masses, spring-dampers between them, and a Maxwell element (spring and damper
     in series) between the last two: its inner node velocity is an algebraic variable,
     so the DAE is index 1 with nz > 0."""
@@ -26,7 +31,7 @@ def damped_chain(n=5):
     sys.connect(ms[n - 2].flange_b, sp.flange_a)
     sys.connect(sp.flange_b, da.flange_a)
     sys.connect(da.flange_b, ms[n - 1].flange_a)
-    return ltd.compile(sys)
+    return sys
 
 
 def central_differences(model, t, outputs, params, rel=1e-4):
