@@ -524,20 +524,10 @@ def _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads):
     return ca.vertcat(*[resolved[i] for i in outs_d], R)
 
 
-def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_owner, ode_vars,
-                  owner_type, n_fixed, nx, nz, np_):
-    """Build the :class:`GroupedDAE`.
-
-    ``syms``: every variable symbol by variable index; ``index``: element_hash -> variable
-    index; ``slot``: variable index -> W position for states and unknowns, and
-    element_hash -> W position for parameters and t (key ``("h", hash)``);
-    ``defs``: variable index -> defining expression (aliases substituted, definitions
-    not); ``def_reads``: variable index -> the definitions its expression reads;
-    ``def_owner``: variable index -> owner path; ``rows``/``row_owner``: the
-    implicit algebraic rows in their final order and their owners; ``ode_vars``: per state
-    the variable index of its derivative; ``owner_type``: owner path -> class name.
-    """
-    # ---- units: per owner, its definitions and implicit rows -------------------------
+def _units(*, index, defs, def_reads, def_owner, rows, row_owner, ode_vars):
+    """The units (per owner, its definitions and implicit rows), merged where they read
+    each other in a cycle, with their levels: ``(owners, unit_defs, unit_rows, read_defs,
+    merged, level, needed)``, ``needed`` the definitions read outside their unit."""
     owners = list(dict.fromkeys([def_owner[i] for i in defs] + list(row_owner)))
     uid = {o: k for k, o in enumerate(owners)}
     unit_defs = defaultdict(list)
@@ -590,51 +580,13 @@ def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_ow
     for u in range(nU):
         needed.update(j for j in read_defs[u] if mid[def_unit[j]] != mid[u])
 
-    # ---- templates: one per structure and level ----------------------------------------
-    pending = defaultdict(list)  # (level, structure number) -> instances
-    kinds = {}
-    structures = _Structures()
-    for k, ms in enumerate(merged):
-        dk = [i for u in ms for i in unit_defs[u]]
-        rk = [r for u in ms for r in unit_rows[u]]
-        outs_d = [i for i in dk if i in needed]
-        # the unit reads its own definitions (else substituting them changes nothing)
-        if dk and (len(ms) > 1 or not read_defs[ms[0]].isdisjoint(dk)):
-            out = _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads)
-        else:  # one concatenation: CasADi's calls cost tens of us each, whatever their size
-            out = ca.vertcat(*[defs[i] for i in outs_d], *[rows[r] for r in rk])
-        if out.numel() == 0:
-            continue
-        # one sort of the unit's graph gives its inputs (in symvar's order) and its print
-        free = ca.Function("u", [], [out], {"allow_free": True})
-        inputs = free.free_sx()
-        slots = []
-        for s in inputs:
-            h = s.element_hash()
-            j = index.get(h)
-            slots.append(("v", j) if j is not None else ("h", h))
-        key, consts, calls, f = structures.key(level[k], free, inputs, out)
-        kinds.setdefault(key, owner_type.get(owners[ms[0]], "Component"))
-        pending[key].append({"name": "+".join(owners[u] for u in ms), "slots": slots,
-                             "consts": consts, "calls": calls, "f": f, "outs": outs_d,
-                             "rows": rk})
+    return owners, unit_defs, unit_rows, read_defs, merged, level, needed
 
-    # constants that differ between instances of one structure become inputs, read from a
-    # constant block of W (units with calls are grouped only when identical, above)
-    templates = []  # (level, kind, function, instances, lifted positions)
-    constants = []
-    for key, inst in pending.items():
-        C = np.array([d["consts"] for d in inst], dtype=float).reshape(len(inst), -1)
-        bits = C.view(np.int64)
-        lift = [j for j in range(C.shape[1]) if np.any(bits[:, j] != bits[0, j])]
-        if lift:
-            xin, xout = _rebuild(inst[0]["f"], lift)
-            f = ca.Function("u", [xin], [xout])
-        else:
-            f = inst[0]["f"]
-        templates.append((key[0], kinds[key], f, inst, lift))
 
-    # ---- assemble: W positions, gathers ------------------------------------------------
+def _layout(templates, *, slot, rows, ode_vars, n_fixed, nx, nz, np_):
+    """The :class:`GroupedDAE` of ``templates`` (level, kind, function, instances, lifted
+    constants): W positions of every output, each group's gather, the ode/alg indices."""
+    constants = []  # the lifted constants' values: the constant block of W
     n_const = sum(len(lift) * len(inst) for _, _, _, inst, lift in templates)
     cbase = n_fixed
     pos = {}  # variable index -> W position, for defined variables
@@ -680,3 +632,68 @@ def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_ow
     alg_index = [row_pos[r] for r in range(len(rows))]
     return GroupedDAE(nx, nz, np_, groups, levels, ode_index, alg_index, w,
                       np.array(constants, dtype=float))
+
+
+def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_owner, ode_vars,
+                  owner_type, n_fixed, nx, nz, np_):
+    """Build the :class:`GroupedDAE`.
+
+    ``syms``: every variable symbol by variable index; ``index``: element_hash -> variable
+    index; ``slot``: variable index -> W position for states and unknowns, and
+    element_hash -> W position for parameters and t (key ``("h", hash)``);
+    ``defs``: variable index -> defining expression (aliases substituted, definitions
+    not); ``def_reads``: variable index -> the definitions its expression reads;
+    ``def_owner``: variable index -> owner path; ``rows``/``row_owner``: the
+    implicit algebraic rows in their final order and their owners; ``ode_vars``: per state
+    the variable index of its derivative; ``owner_type``: owner path -> class name.
+    """
+    owners, unit_defs, unit_rows, read_defs, merged, level, needed = _units(
+        index=index, defs=defs, def_reads=def_reads, def_owner=def_owner, rows=rows,
+        row_owner=row_owner, ode_vars=ode_vars)
+
+    # ---- templates: one per structure and level ----------------------------------------
+    pending = defaultdict(list)  # (level, structure number) -> instances
+    kinds = {}
+    structures = _Structures()
+    for k, ms in enumerate(merged):
+        dk = [i for u in ms for i in unit_defs[u]]
+        rk = [r for u in ms for r in unit_rows[u]]
+        outs_d = [i for i in dk if i in needed]
+        # the unit reads its own definitions (else substituting them changes nothing)
+        if dk and (len(ms) > 1 or not read_defs[ms[0]].isdisjoint(dk)):
+            out = _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads)
+        else:  # one concatenation: CasADi's calls cost tens of us each, whatever their size
+            out = ca.vertcat(*[defs[i] for i in outs_d], *[rows[r] for r in rk])
+        if out.numel() == 0:
+            continue
+        # one sort of the unit's graph gives its inputs (in symvar's order) and its print
+        free = ca.Function("u", [], [out], {"allow_free": True})
+        inputs = free.free_sx()
+        slots = []
+        for s in inputs:
+            h = s.element_hash()
+            j = index.get(h)
+            slots.append(("v", j) if j is not None else ("h", h))
+        key, consts, calls, f = structures.key(level[k], free, inputs, out)
+        kinds.setdefault(key, owner_type.get(owners[ms[0]], "Component"))
+        pending[key].append({"name": "+".join(owners[u] for u in ms), "slots": slots,
+                             "consts": consts, "calls": calls, "f": f, "outs": outs_d,
+                             "rows": rk})
+
+    # constants that differ between instances of one structure become inputs, read from a
+    # constant block of W (units with calls are grouped only when identical, above)
+    templates = []  # (level, kind, function, instances, lifted positions)
+    for key, inst in pending.items():
+        C = np.array([d["consts"] for d in inst], dtype=float).reshape(len(inst), -1)
+        bits = C.view(np.int64)
+        lift = [j for j in range(C.shape[1]) if np.any(bits[:, j] != bits[0, j])]
+        if lift:
+            xin, xout = _rebuild(inst[0]["f"], lift)
+            f = ca.Function("u", [xin], [xout])
+        else:
+            f = inst[0]["f"]
+        templates.append((key[0], kinds[key], f, inst, lift))
+
+
+    return _layout(templates, slot=slot, rows=rows, ode_vars=ode_vars, n_fixed=n_fixed,
+                   nx=nx, nz=nz, np_=np_)
