@@ -27,7 +27,7 @@ have no geometry has no lateral outputs; ``lateral_summary`` says which types.
 
 import casadi as ca
 import numpy as np
-from ltdmodel.components.train.outputs import series
+from ltdmodel.components.train.outputs import Reduction
 from ltdmodel.components.vehicles import curving
 
 #: the summary keys, all None on a route without curves
@@ -83,31 +83,39 @@ def declare_lateral_outputs(train):
         train.lateral["LV"].append((k, f"veh{k}_LV"))
 
 
-
 def _declared(train):
     return getattr(train, "lateral", None) or {"coupler": [], "LV": []}
 
 
 def lateral_names(train):
-    """The names :func:`lateral_summary` reads: the lateral coupler forces, the wheel
-    L/V and the track positions of the vehicles that have one."""
+    """The lateral outputs :func:`lateral_summary` reads (the lateral coupler forces and
+    the wheel L/V) and the track positions of the vehicles with an L/V."""
     lateral = _declared(train)
     return ([n for _, n in lateral["coupler"]] + [n for _, n in lateral["LV"]]
             + [f"trk{k}.s" for k, _ in lateral["LV"]])
 
 
-def lateral_summary(train, res, values=None):
+def lateral_peaks(train):
+    """What :func:`lateral_summary` reads, as peaks of a summary's pass
+    (components.train.outputs.Reduction): the largest wheel L/V ("LV") and the largest
+    magnitude of the lateral coupler forces ("coupler")."""
+    lateral = _declared(train)
+    return {"LV": ([n for _, n in lateral["LV"]], False),
+            "coupler": ([n for _, n in lateral["coupler"]], True)}
+
+
+def lateral_summary(train, res, reduction=None):
     """(the summary's SUMMARY_KEYS, warnings) of a run: the largest wheel L/V with its
     vehicle, time and the vehicle's track position, and the largest lateral coupler force
     (kN, magnitude); all None without lateral outputs (a route without curves).  Warns
     above curving.LV_LIMIT, of an unloaded wheel, and of the types without geometry.
-    ``values``: name -> row of :func:`lateral_names` already evaluated (a summary's one
-    pass), else they are evaluated here."""
+    ``reduction``: a summary's pass holding :func:`lateral_peaks`
+    (components.train.outputs.Reduction), else one is made here: the maxima chunk by
+    chunk, not the outputs over every time."""
     out = dict.fromkeys(SUMMARY_KEYS)
     lateral = _declared(train)
-    if values is None:
-        names = lateral_names(train)
-        values = dict(zip(names, res.evaluate(names))) if names else {}
+    if reduction is None:
+        reduction = Reduction.run(res, peaks=lateral_peaks(train))
     warnings = []
     missing = sorted({t.name for t in train.types if t.geometry is None})
     if train.track.curved and missing:
@@ -115,22 +123,21 @@ def lateral_summary(train, res, values=None):
                         f"{', '.join(missing)} or coupled to them: their catalogue entries "
                         "have no [TYPE.geometry] table")
     if lateral["coupler"]:
-        Y = series(res, [n for _, n in lateral["coupler"]], values)
-        out["max_lateral_coupler_kN"] = float(np.abs(Y).max() / 1e3)
+        out["max_lateral_coupler_kN"] = float(np.max(reduction.peaks["coupler"].value) / 1e3)
     if lateral["LV"]:
         ks = [k for k, _ in lateral["LV"]]
-        Y = series(res, [n for _, n in lateral["LV"]] + [f"trk{k}.s" for k in ks], values)
-        LV, S = Y[:len(ks)], Y[len(ks):]
-        j, i = np.unravel_index(int(np.argmax(LV)), LV.shape)
-        out.update({"max_LV": float(LV[j, i]), "max_LV_vehicle": ks[j],
-                    "max_LV_time_s": float(res.t[i]), "max_LV_position_m": float(S[j, i])})
-        if not np.isfinite(LV[j, i]):
+        peaks = reduction.peaks["LV"]
+        j, i = peaks.argmax()
+        lv, s = peaks.value[j], res[f"trk{ks[j]}.s"][i]
+        out.update({"max_LV": float(lv), "max_LV_vehicle": ks[j],
+                    "max_LV_time_s": float(res.t[i]), "max_LV_position_m": float(s)})
+        if not np.isfinite(lv):
             warnings.append(f"curving: vehicle {ks[j]}'s flanging wheel is unloaded at "
                             f"t = {res.t[i]:.2f} s (the cant-deficiency load transfer exceeds "
                             "its static load): the vehicle would tip")
-        elif LV[j, i] > curving.LV_LIMIT:
-            warnings.append(f"curving: wheel L/V {LV[j, i]:.2f} of vehicle {ks[j]} at "
-                            f"t = {res.t[i]:.2f} s ({S[j, i]:.0f} m) is above "
+        elif lv > curving.LV_LIMIT:
+            warnings.append(f"curving: wheel L/V {lv:.2f} of vehicle {ks[j]} at "
+                            f"t = {res.t[i]:.2f} s ({s:.0f} m) is above "
                             f"{curving.LV_LIMIT:g}, the AAR's single-wheel limit (AAR MSRP "
                             "C-II, Chapter XI)")
     return out, warnings

@@ -28,6 +28,8 @@ Forces are tension positive; buff forces are reported as positive magnitudes
 (``max_buff_kN``), their sign given by the name.
 """
 
+import functools
+
 import numpy as np
 
 #: m/s: "stopped" (a smooth model never reaches exactly 0)
@@ -37,7 +39,7 @@ STOP_SPEED = 0.01
 def series(res, names, values=None):
     """Selected named quantities over res.t (rows in the order of names), computed on
     demand from the run's states, only these names (``Result.evaluate``); ``values``:
-    name -> row already evaluated (a summary's one pass: :func:`evaluated`), used when it
+    name -> row already evaluated (:func:`state_rows`, a summary's pass), used when it
     holds every name."""
     names = list(names)
     if values is not None and all(n in values for n in names):
@@ -49,6 +51,95 @@ def evaluated(res, names):
     """name -> row of ``names`` over res.t, from one evaluation of them all."""
     names = list(dict.fromkeys(names))
     return dict(zip(names, res.evaluate(names)))
+
+
+def state_rows(res, names):
+    """name -> row of ``names`` over res.t: a state's the trajectory's own row (a view: no
+    copy of it), any other name's from one evaluation of the others."""
+    index = res.model._sindex
+    out = {n: res.x[index[n]] for n in names if n in index}
+    rest = [n for n in dict.fromkeys(names) if n not in out]
+    if rest:
+        out.update(zip(rest, res.evaluate(rest)))
+    return out
+
+
+class Peaks:
+    """Per row: the largest value over the output times seen and the index of its first
+    time, as ``np.argmax`` of the whole row gives them (a NaN counts as the largest),
+    gathered chunk by chunk (:class:`Reduction`).  ``magnitude``: of the rows' absolute
+    values."""
+
+    def __init__(self, magnitude=False):
+        self.magnitude = magnitude
+        self.value = self.index = None
+
+    def add(self, a, A):
+        """The rows ``A`` over the output times from ``a`` on."""
+        if self.magnitude:
+            A = np.abs(A)
+        k = np.argmax(A, axis=1)
+        self._update(A[np.arange(A.shape[0]), k], k + a)
+
+    def _update(self, value, index):
+        if self.value is None:
+            self.value, self.index = value, index
+            return
+        # later times win only when larger (np.argmax's first occurrence), a NaN over a number
+        later = (value > self.value) | (np.isnan(value) & ~np.isnan(self.value))
+        self.value = np.where(later, value, self.value)
+        self.index = np.where(later, index, self.index)
+
+    def merge(self, later):
+        if later.value is not None:
+            self._update(later.value, later.index)
+        return self
+
+    def argmax(self):
+        """(row, time index) of the largest value of all rows: ``np.argmax`` of the rows as
+        one array, unravelled (the first row holding it, its first time)."""
+        j = int(np.argmax(self.value))
+        return j, int(self.index[j])
+
+
+class Reduction:
+    """One chunked pass of a summary over the output times ``a..b`` of some named
+    quantities (``Selection.reduce``): ``keep``, names whose rows are kept at every time
+    (``rows``: name -> row), and ``peaks``, {key: (names, magnitude)}: their
+    :class:`Peaks` (``peaks[key]``), without keeping the rows."""
+
+    def __init__(self, names, keep, peaks, a, b):
+        at = {n: i for i, n in enumerate(names)}
+        self.keep = list(keep)
+        self._keep = [at[n] for n in self.keep]
+        self._peaks = {key: [at[n] for n in ns] for key, (ns, _) in peaks.items()}
+        self.peaks = {key: Peaks(magnitude) for key, (_, magnitude) in peaks.items()}
+        self.a = a
+        self.kept = np.empty((len(self._keep), b - a))
+
+    @classmethod
+    def run(cls, res, keep=(), peaks=None, workers=None):
+        """The reduction of ``res`` over all its output times (class docstring)."""
+        peaks = peaks or {}
+        names = list(dict.fromkeys([*keep, *(n for ns, _ in peaks.values() for n in ns)]))
+        return res.selection(names).reduce(
+            res, lambda a, b: cls(names, keep, peaks, a, b), workers)
+
+    def add(self, a, b, Y):
+        self.kept[:, a - self.a:b - self.a] = Y[self._keep]
+        for key, rows in self._peaks.items():
+            if rows:
+                self.peaks[key].add(a, Y[rows])
+
+    def merge(self, later):
+        self.kept = np.concatenate([self.kept, later.kept], axis=1)
+        for key, peaks in self.peaks.items():
+            peaks.merge(later.peaks[key])
+        return self
+
+    @property
+    def rows(self):
+        return dict(zip(self.keep, self.kept))
 
 
 def stop_time(t, v, speed=STOP_SPEED):
@@ -274,8 +365,12 @@ def recharge_warnings(train, t, res, s_head=None):
         return []
     if s_head is None:
         s_head = res["s_head"]
-    D = np.array([res[n] for n in names])
-    worst = D.max(axis=0)
+    rows = state_rows(res, names)  # the reservoirs' states: rows of the trajectory
+    D = [rows[n] for n in names]
+    worst = functools.reduce(np.maximum, D)
+
+    def deficits(i):
+        return np.array([d[i] for d in D])
     out, released = [], False
     for n, c in enumerate(commands, start=1):
         if c.kind == "independent":
@@ -291,13 +386,13 @@ def recharge_warnings(train, t, res, s_head=None):
             continue
         i = min(int(np.searchsorted(t, when)), t.size - 1)
         if released and worst[i] > RECHARGE_MARGIN:
-            k = int(np.argmax(D[:, i]))
+            k = int(np.argmax(deficits(i)))
             out.append(f"brake: {c.kind} at t = {when:g} s before the auxiliary reservoirs "
                        f"recharged: {train.brakes[k].name} is {worst[i] / 1e3:.0f} kPa below "
                        "the charged pipe, so its cylinder pressure is lower")
         released = False
     if released and worst[-1] > RECHARGE_MARGIN:
-        k = int(np.argmax(D[:, -1]))
+        k = int(np.argmax(deficits(-1)))
         out.append(f"brake: the brake pipe did not recharge by the end of the run "
                    f"(t = {t[-1]:g} s): {train.brakes[k].name}'s auxiliary reservoir is "
                    f"{worst[-1] / 1e3:.0f} kPa below the charged pipe")
@@ -347,41 +442,83 @@ def brake_timing_names(train, res):
     (``.reduction``), and its cylinder pressure (``.p``)."""
     names = []
     for b in train.brakes:
-        pipe = f"{b.name}.pipe"
-        names += [pipe if pipe in res else f"{b.name}.reduction", f"{b.name}.p"]
+        names += [_pipe_name(b, res), f"{b.name}.p"]
     return names
 
 
-def brake_timing(train, res, values=None):
+def _pipe_name(brake, res):
+    pipe = f"{brake.name}.pipe"
+    return pipe if pipe in res else f"{brake.name}.reduction"
+
+
+def pipe_drop_times(res, names, p0, t0, level=PIPE_DROP):
+    """Per pipe quantity of ``names`` (a pressure ``.pipe``, or a ``.reduction`` below
+    the charged pipe pressure ``p0``): the first time >= t0 (linear between the samples)
+    at which its pipe pressure is ``level`` below its value at the first output time, or
+    None.  Evaluated chunk by chunk from t0 on (``Selection.chunks``), until every pipe has
+    dropped: a brake application reaches the train's tail within seconds, so a long run
+    evaluates a chunk or two of them, not every time (the values of
+    :func:`_first_crossing` of each whole row: the same arithmetic)."""
+    t = res.t
+    out = [None] * len(names)
+    i0 = int(np.searchsorted(t, t0, side="left"))  # the first time >= t0
+    if not names or i0 >= t.size:
+        return out
+    pressure = np.array([not n.endswith(".reduction") for n in names])[:, None]
+
+    def pipe(Y):
+        return np.where(pressure, Y, p0 - Y)
+
+    start = res.selection(names).chunks(res, 0, 1)  # a selection of its own: in the VM
+    first = pipe(next(start)[2])[:, 0]
+    start.close()
+    pending = np.arange(len(names))
+    last = None  # the drops at the time before the chunk's first
+    for a, _, Y in res.selection(names).chunks(res, i0):
+        D = first[pending, None] - pipe(Y)[pending]
+        reached = D >= level
+        hit = reached.any(axis=1)
+        for j, k in zip(np.flatnonzero(hit), reached[hit].argmax(axis=1)):
+            i = a + int(k)
+            if i == i0:
+                out[pending[j]] = float(t[i])
+                continue
+            y0 = D[j, k - 1] if k > 0 else last[j]
+            y1 = D[j, k]
+            out[pending[j]] = float(t[i - 1] + (level - y0) / (y1 - y0) * (t[i] - t[i - 1]))
+        last = D[~hit, -1]
+        pending = pending[~hit]
+        if not pending.size:
+            break
+    return out
+
+
+def brake_timing(train, res, cylinders=None):
     """The brake-timing keys of a run's JSON for either brake model: ``brake_model``;
     ``pipe_drop_time_s``: for each wagon with a valve, head first, the time after the first
     brake command at which its pipe pressure is first PIPE_DROP below its charged value
-    (its value at t = 0), None if never; ``cylinder_half_time_s``: the time after the
-    first brake command at which its cylinder first reaches 50 % of its largest pressure
-    in the run, None if it never rises (largest below 1 kPa) or no command takes effect.
-    ``values``: name -> row of :func:`brake_timing_names` already evaluated (else they are
-    evaluated here, in one pass)."""
+    (its value at t = 0), None if never (:func:`pipe_drop_times`); ``cylinder_half_time_s``:
+    the time after the first brake command at which its cylinder first reaches 50 % of its
+    largest pressure in the run, None if it never rises (largest below 1 kPa) or no
+    command takes effect.  ``cylinders``: name -> row of the cylinder pressures already
+    read (:func:`state_rows`), else they are read here."""
     t = res.t
     t0 = first_brake_time(train, res)
-    drops, halves = [], []
-    p0 = _run_value(res, "pipe_pressure", train.brake_data.pipe_pressure)
-    names = brake_timing_names(train, res)
-    if values is None or not all(n in values for n in names):
-        values = evaluated(res, names)
-    for b in train.brakes:
-        if f"{b.name}.pipe" in values:
-            pipe = values[f"{b.name}.pipe"]
-        else:  # the single application of the calibrated brake: its local reduction
-            pipe = p0 - values[f"{b.name}.reduction"]
-        cyl = values[f"{b.name}.p"]
-        if t0 is None:
-            drops.append(None)
-            halves.append(None)
-            continue
-        when = _first_crossing(t, pipe[0] - pipe, PIPE_DROP, t0)
-        drops.append(None if when is None else when - t0)
-        top = float(cyl.max())
-        when = _first_crossing(t, cyl, 0.5 * top, t0) if top > 1e3 else None
-        halves.append(None if when is None else when - t0)
+    names = [f"{b.name}.p" for b in train.brakes]
+    n = len(names)
+    if t0 is None:
+        drops, halves = [None] * n, [None] * n
+    else:
+        p0 = _run_value(res, "pipe_pressure", train.brake_data.pipe_pressure)
+        drops = [None if when is None else when - t0 for when in
+                 pipe_drop_times(res, [_pipe_name(b, res) for b in train.brakes], p0, t0)]
+        if cylinders is None or not all(c in cylinders for c in names):
+            cylinders = state_rows(res, names)
+        halves = []
+        for c in names:
+            cyl = cylinders[c]
+            top = float(cyl.max())
+            when = _first_crossing(t, cyl, 0.5 * top, t0) if top > 1e3 else None
+            halves.append(None if when is None else when - t0)
     return {"brake_model": getattr(train, "brake_model", "calibrated"),
             "pipe_drop_time_s": drops, "cylinder_half_time_s": halves}

@@ -22,14 +22,14 @@ from ltdmodel.components.data import catalogue as cat
 from ltdmodel.components.data.consist import load_consist, load_route
 from ltdmodel.components.data.record import read_record
 from ltdmodel.components.train.energy import energy_MJ, energy_output_names
-from ltdmodel.components.train.lateral import lateral_names, lateral_summary
+from ltdmodel.components.train.lateral import lateral_peaks, lateral_summary
 from ltdmodel.components.train.outputs import (
+    Reduction,
     brake_timing,
-    brake_timing_names,
-    evaluated,
     force_extremes,
     run_warnings,
     series,
+    state_rows,
 )
 from ltdmodel.components.train.spec import PARAMETERS, TOLERANCES
 from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - for ltd sweep
@@ -142,23 +142,27 @@ def summarise(train, res):
     n = train.n_vehicles
     speeds = [f"veh{k}.v" for k in range(1, n + 1)]
     forces = train.coupling_force_names()
-    # one evaluation of everything the summary reads (its parts share expressions: the
-    # energy's powers and the lateral forces the coupler forces'), handed to each part
-    names = ["s_head"] + speeds + forces + energy_output_names() + lateral_names(train)
-    if train.brakes:
-        names += brake_timing_names(train, res)
-    values = evaluated(res, names)
+    # the states as rows of the trajectory (no copy); one chunked pass over the outputs the
+    # summary reads (its parts share expressions: the energy's powers and the lateral
+    # forces the coupler forces'), keeping the rows read at every time (the coupler forces,
+    # the energy's powers) and of the lateral outputs only their maxima: memory is the
+    # coupler forces and a chunk, not every name over every time
+    states = state_rows(res, ["s_head"] + speeds + [f"{b.name}.p" for b in train.brakes])
+    reduction = Reduction.run(res, keep=forces + energy_output_names(),
+                              peaks=lateral_peaks(train))
+    res.keep(forces, reduction.kept[:len(forces)])  # for the CSV and the figures
+    values = {**states, **reduction.rows}
     s_head = values["s_head"]
-    V, F = series(res, speeds, values), series(res, forces, values)
+    V, F = [values[v] for v in speeds], reduction.kept[:len(forces)]
     out = {"name": train.name, "description": train.describe(), "n_vehicles": n,
            "t_end_s": float(res.t[-1]), "dt_s": float(res.t[1] - res.t[0])}
     if train.couplings:
         out.update(force_extremes(train, res.t, F))
     warnings, overspeed = run_warnings(train, res.t, V, s_head, res, F)
     out.update({
-        "initial_speed_kmh": float(V[0, 0] * 3.6),
-        "final_speed_kmh": float(V[0, -1] * 3.6),
-        "max_speed_kmh": float(V.max() * 3.6),
+        "initial_speed_kmh": float(V[0][0] * 3.6),
+        "final_speed_kmh": float(V[0][-1] * 3.6),
+        "max_speed_kmh": float(max(v.max() for v in V) * 3.6),
         "distance_m": float(s_head[-1] - s_head[0]),
         "wall_time_s": float(res.wall_time),
         "solver_steps": int(res.stats.get("nsteps", 0)),
@@ -168,7 +172,7 @@ def summarise(train, res):
     })
     if train.brakes:
         out.update(brake_timing(train, res, values))
-    lateral, lateral_warnings = lateral_summary(train, res, values)
+    lateral, lateral_warnings = lateral_summary(train, res, reduction)
     out.update(lateral)
     out["warnings"] += lateral_warnings
     return out

@@ -23,7 +23,8 @@ outside its tables) or that does not match runs in the VM as before: mapped over
 
 :meth:`Selection.chunks` hands the values over chunk by chunk (``Result.to_csv`` writes
 them so), and :meth:`Selection.evaluate` gathers them into one array of the names over
-the times.
+the times, and :meth:`Selection.reduce` hands them to a reduction (a summary's maxima and
+first crossings) without keeping them.
 """
 
 import contextlib
@@ -348,20 +349,25 @@ class Selection:
             yield a, b, Y
             a = b
 
+    def _halves(self, n, workers):
+        """The spans of output times evaluated by separate processes: the whole run, or
+        with ``workers`` 2 (default ``forked.default_workers()``: while a core is idle) and
+        at least two chunks of numpy work, its two halves (split at a chunk)."""
+        self._prepare(n)  # the program built once, before any fork
+        if self.expressions and self.backend != "VM" and n >= 2 * self.chunk and (
+                default_workers() if workers is None else workers) > 1:
+            m = (n // 2 // self.chunk) * self.chunk
+            return [(0, m), (m, n)]
+        return [(0, n)]
+
     def evaluate(self, res, workers=None):
         """The names' values over all of ``res.t``: an array (len(names), len(t)).  With
-        ``workers`` 2 (default ``forked.default_workers()``: while a core is idle) and at
-        least two chunks of numpy work, the second half of the times is evaluated by a
+        two ``workers`` (:meth:`_halves`) the second half of the times is evaluated by a
         forked child at once (ltdmodel.solvers.forked; the same values: each process runs
         the same program, checked against the VM on its first chunk)."""
         n = res.t.size
         Y = np.empty((len(self.names), n))
-        self._prepare(n)  # the program built once, before any fork
-        halves = [(0, n)]
-        if self.expressions and self.backend != "VM" and n >= 2 * self.chunk and (
-                default_workers() if workers is None else workers) > 1:
-            m = (n // 2 // self.chunk) * self.chunk
-            halves = [(0, m), (m, n)]
+        halves = self._halves(n, workers)
 
         def part(a, b):
             out = Y if len(halves) == 1 else np.empty((len(self.names), b - a))
@@ -376,3 +382,28 @@ class Selection:
             if values is not None:
                 Y[:, a:b] = values
         return Y
+
+    def reduce(self, res, reduction, workers=None):
+        """The names' values over all of ``res.t`` handed chunk by chunk to a reduction,
+        which is returned: memory is one chunk and what the reduction keeps, not the names
+        over every time.  ``reduction(a, b)`` makes the reduction of the output times
+        a..b: an object with ``add(a, b, Y)`` (``Y``: the names over one chunk, valid until
+        the next) and ``merge(later)`` (the reduction of the times after its own, merged
+        into it; returns the merged one).  With two ``workers`` (:meth:`_halves`) the second
+        half is reduced by a forked child and merged (the same values, as
+        :meth:`evaluate`)."""
+        halves = self._halves(res.t.size, workers)
+
+        def part(a, b):
+            out = reduction(a, b)
+            for c, d, Y in self.chunks(res, a, b):
+                out.add(c, d, Y)
+            return out
+
+        done = in_forks([functools.partial(part, a, b) for a, b in halves], len(halves))
+        merged = None
+        for (a, b), part_done in zip(halves, done):
+            if isinstance(part_done, Exception):  # a child that failed: its half here
+                part_done = part(a, b)
+            merged = part_done if merged is None else merged.merge(part_done)
+        return merged

@@ -66,9 +66,16 @@ class Result:
         return Y
 
     def _remember(self, names, Y):
-        """Keep the evaluated rows of ``Y`` (a summary's coupler forces, read again by the
-        CSV and the figures) while all that is kept holds at most as many values as the
-        state trajectory: memory stays O(states x output times); the oldest go first."""
+        """Keep the evaluated rows of ``Y`` (copies: :meth:`keep`)."""
+        self.keep(names, Y, copy=True)
+
+    def keep(self, names, Y, copy=False):
+        """Keep the rows of ``Y`` (one per name of ``names``, over ``t``: a summary's
+        coupler forces, read again by the CSV and the figures) while all that is kept holds
+        at most as many values as the state trajectory: memory stays O(states x output
+        times); the oldest go first.  States, algebraic variables and parameters are not
+        kept (they are rows of the run already); ``copy``: keep copies, not the rows of
+        ``Y`` themselves."""
         budget = max(self.x.size, self.t.size)
         sources = {n: k for n, (k, _) in zip(names, self.selection(names).rows)}
         for n, y in zip(names, Y):
@@ -76,7 +83,7 @@ class Result:
                 continue
             while self._memo and (len(self._memo) + 1) * y.size > budget:
                 self._memo.pop(next(iter(self._memo)))
-            self._memo[n] = y.copy()
+            self._memo[n] = y.copy() if copy else y
 
     @property
     def values(self):
