@@ -318,26 +318,47 @@ def test_numpy_values_unlike_the_vms_are_not_used(run, monkeypatch):
         "VM", "the numpy program's values differ from the VM's")
 
 
-def test_the_summary_evaluates_everything_it_reads_in_one_pass(run, monkeypatch):
+def test_the_summary_makes_one_pass_over_the_run(run, monkeypatch):
+    """Everything the summary reads over every time in one chunked pass (Selection.reduce),
+    none by Result.evaluate; the brake pipes only from the first brake command on, until
+    each has dropped; and its parts on their own give what they give in the summary."""
     from ltdmodel.components.train.energy import energy_MJ
+    from ltdmodel.components.train.lateral import lateral_summary
     from ltdmodel.components.train.outputs import brake_timing
     from ltdmodel.components.train.run import summarise
 
     train, res = run
     fresh = ltd.simulate(res.model, res.t, reltol=1e-4, abstol=1e-5)
-    passes = []
+    passes, evaluated, pipe_times = [], [], []
+    reduce, chunks = Selection.reduce, Selection.chunks
     evaluate = type(fresh).evaluate
-    monkeypatch.setattr(type(fresh), "evaluate",
-                        lambda self, names, chunk=None: passes.append(list(names))
-                        or evaluate(self, names, chunk))
+
+    def counted_chunks(self, res, start=0, stop=None):
+        for a, b, Y in chunks(self, res, start, stop):
+            if "brk2.reduction" in self.names:
+                pipe_times.extend(range(a, b))
+            yield a, b, Y
+
+    monkeypatch.setattr(Selection, "reduce", lambda self, *a, **k: passes.append(
+        list(self.names)) or reduce(self, *a, **k))
+    monkeypatch.setattr(Selection, "chunks", counted_chunks)
+    monkeypatch.setattr(type(fresh), "evaluate", lambda self, names, chunk=None: evaluated
+                        .append(list(names)) or evaluate(self, names, chunk))
     summary = summarise(train, fresh)
-    assert len(passes) == 1 and {"brk2.reduction", "power_draft_gears"} <= set(passes[0])
+    assert len(passes) == 1 and "power_draft_gears" in passes[0] and evaluated == []
+    # the pipes at the first time, then from the brake command until the last valve's
+    # pipe is PIPE_DROP down, not to the end of the run
+    t0, last = fresh.param("t_brake"), max(summary["pipe_drop_time_s"])
+    assert pipe_times[0] == 0 and pipe_times[1] == np.searchsorted(fresh.t, t0)
+    assert max(pipe_times) < fresh.t.size - 1 and fresh.t[max(pipe_times)] >= t0 + last
     # the parts given the rows give what they compute on their own
     monkeypatch.undo()
     alone = ltd.simulate(res.model, res.t, reltol=1e-4, abstol=1e-5)
     timing = brake_timing(train, alone)
     assert {k: summary[k] for k in timing} == timing
     assert summary["energy_MJ"] == energy_MJ(alone)
+    lateral, _ = lateral_summary(train, alone)
+    assert {k: summary[k] for k in lateral} == lateral
 
 
 def test_a_csv_made_by_two_processes_is_the_same_file(run, tmp_path):
