@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import math
+import os
 from decimal import Decimal
 
 import casadi as ca
@@ -524,3 +525,69 @@ def test_the_program_cache_off_writes_nothing_and_keeps_the_newest(run, codegen_
         outputs.cached_program(f)
         paths.append(outputs.program_path(f))
     assert sorted((codegen_cache / "programs").iterdir()) == sorted(paths[-2:])
+
+
+def test_peaks_chunk_by_chunk_are_numpys_argmax_of_the_whole_rows():
+    from ltdmodel.components.train.outputs import Peaks
+
+    rng = np.random.default_rng(3)
+    A = np.round(rng.normal(size=(5, 40)), 1)  # ties within and across chunks
+    A[1, [3, 30]] = 9.0  # the same largest value twice: the first time is the one
+    A[2, 25], A[2, 35] = np.nan, np.inf  # a NaN counts as the largest, as in np.argmax
+    A[3, 17:] = A[3].max() + 1.0  # a plateau starting inside a chunk
+    A[4] = -np.abs(A[4])  # magnitudes: largest |value| of a negative row
+    for magnitude in (False, True):
+        whole = np.abs(A) if magnitude else A
+        for cuts in ([0, 40], [0, 7, 17, 18, 30, 40], list(range(41))):
+            peaks = Peaks(magnitude)
+            for a, b in zip(cuts, cuts[1:]):
+                peaks.add(a, A[:, a:b])
+            np.testing.assert_array_equal(peaks.value, whole.max(axis=1))
+            np.testing.assert_array_equal(peaks.index, np.argmax(whole, axis=1))
+            # split in two and merged, as two processes give them
+            first, later = Peaks(magnitude), Peaks(magnitude)
+            first.add(0, A[:, :18])
+            later.add(18, A[:, 18:])
+            assert np.array_equal(first.merge(later).index, np.argmax(whole, axis=1))
+        finite = np.where(np.isnan(whole), 0.0, whole)
+        peaks = Peaks(magnitude)
+        peaks.add(0, np.where(np.isnan(A), 0.0, A)[:, :9])
+        peaks.add(9, np.where(np.isnan(A), 0.0, A)[:, 9:])
+        assert peaks.argmax() == np.unravel_index(np.argmax(finite), finite.shape)
+
+
+class _ReductionWithPid:
+    """A summary's Reduction that says which process made it (a top-level class: a
+    forked child sends it back pickled)."""
+
+    def __init__(self, *args):
+        from ltdmodel.components.train.outputs import Reduction
+
+        self.inner = Reduction(*args)
+        self.pids = {os.getpid()}
+
+    def add(self, a, b, Y):
+        self.inner.add(a, b, Y)
+
+    def merge(self, later):
+        self.inner.merge(later.inner)
+        self.pids |= later.pids
+        return self
+
+
+def test_a_reduction_in_two_processes_is_the_one_in_one(run):
+    train, res = run
+    names = train.coupling_force_names() + ["power_traction", "veh1.v"]
+    peaks = {"peak": (names, False), "magnitude": (names, True)}
+    Y = Selection(res.model, names, backend="VM").evaluate(res)
+    for workers in (1, 2):
+        sel = Selection(res.model, names, chunk=17, backend="numpy")
+        got = sel.reduce(res, lambda a, b: _ReductionWithPid(names, names[:2], peaks, a, b),
+                         workers=workers)
+        assert len(got.pids) == workers  # two: the second half by a forked child
+        r = got.inner
+        assert np.array_equal(r.kept, Y[:2]) and list(r.rows) == names[:2]
+        np.testing.assert_array_equal(r.peaks["peak"].value, Y.max(axis=1))
+        np.testing.assert_array_equal(r.peaks["peak"].index, Y.argmax(axis=1))
+        np.testing.assert_array_equal(r.peaks["magnitude"].value, np.abs(Y).max(axis=1))
+        assert r.peaks["peak"].argmax() == np.unravel_index(np.argmax(Y), Y.shape)
