@@ -168,7 +168,7 @@ def force_extremes(train, t, F):
     pos = coupling_positions(train)
     out = {}
     for kind, sign in (("draft", 1.0), ("buff", -1.0)):
-        G = sign * F
+        G = F if sign > 0 else -F  # 1.0 * F is F: no copy of every force at every time
         j, k = np.unravel_index(int(np.argmax(G)), G.shape)
         found = bool(G[j, k] > 0.0)
         out[f"max_{kind}_kN"] = float(G[j, k] / 1e3) if found else None
@@ -263,9 +263,11 @@ def coupler_warnings(train, t, F):
     limits = coupling_limits(train)
     messages = []
     solid = np.array([s for (s, _), _ in limits])[:, None]
-    over = np.abs(F) > solid
+    A = np.abs(F)
+    over = A > solid
     if over.any():
-        j, i = _largest(np.where(over, np.abs(F), 0.0))
+        A[~over] = 0.0  # np.where(over, |F|, 0) in place: one array of F's size, not two
+        j, i = _largest(A)
         kind = "draft" if F[j, i] > 0 else "buff"
         (limit, gear), _ = limits[j]
         messages.append(f"coupler: {int(over.any(axis=1).sum())} coupling(s) beyond the "
@@ -273,6 +275,7 @@ def coupler_warnings(train, t, F):
                         f"largest: coupling {j + 1}, {abs(F[j, i]) / 1e3:.0f} kN ({kind}) at "
                         f"t = {t[i]:.2f} s, against {limit / 1e3:.0f} kN ({gear} at full "
                         "travel)")
+    del A
     rated = np.array([np.inf if r is None else r for _, (r, _) in limits])[:, None]
     over = F > rated
     if over.any():

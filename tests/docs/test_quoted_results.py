@@ -326,3 +326,16 @@ def test_the_848_vehicle_state_order_runs_quoted_are_the_committed_ones():
         us = 1e6 * r["integration_s"] / r["steps"]
         assert f"{r['steps']:,} steps at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc \
             or f"{r['steps']:,} at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc, r
+
+
+def test_the_summary_pass_before_and_after_quoted_is_the_committed_run():
+    """docs/architecture.md "Outputs on demand": case (b)'s peak memory and post-processing
+    before and after the summary's chunked pass, from bench_summary_b.json (one run)."""
+    data = json.loads((ROOT / "benchmarks" / "results" / "bench_summary_b.json").read_text())
+    doc = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
+    before, after = data["runs"]["before"][-1], data["runs"]["after"][-1]
+    assert data["summaries_differ"] == []
+    assert (f"peaked at **{before['process_peak_MB']:,.0f} MB** with "
+            f"{before['postprocess_time_s']:.2f} s of post-processing, now at "
+            f"**{after['process_peak_MB']:,.0f} MB** with "
+            f"{after['postprocess_time_s']:.2f} s, the same summary") in doc
