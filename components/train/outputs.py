@@ -105,25 +105,28 @@ class Peaks:
 class Reduction:
     """One chunked pass of a summary over the output times ``a..b`` of some named
     quantities (``Selection.reduce``): ``keep``, names whose rows are kept at every time
-    (``rows``: name -> row), and ``peaks``, {key: (names, magnitude)}: their
+    (``rows``: name -> row; ``stop``: room for them up to that time, where the reduction
+    of the times after ``b`` is merged), and ``peaks``, {key: (names, magnitude)}: their
     :class:`Peaks` (``peaks[key]``), without keeping the rows."""
 
-    def __init__(self, names, keep, peaks, a, b):
+    def __init__(self, names, keep, peaks, a, b, stop=None):
         at = {n: i for i, n in enumerate(names)}
         self.keep = list(keep)
         self._keep = [at[n] for n in self.keep]
         self._peaks = {key: [at[n] for n in ns] for key, (ns, _) in peaks.items()}
         self.peaks = {key: Peaks(magnitude) for key, (_, magnitude) in peaks.items()}
         self.a = a
-        self.kept = np.empty((len(self._keep), b - a))
+        # room for the kept rows up to ``stop`` (the run's end): the later part merges in place
+        self.kept = np.empty((len(self._keep), (b if stop is None else stop) - a))
 
     @classmethod
     def run(cls, res, keep=(), peaks=None, workers=None):
         """The reduction of ``res`` over all its output times (class docstring)."""
         peaks = peaks or {}
         names = list(dict.fromkeys([*keep, *(n for ns, _ in peaks.values() for n in ns)]))
+        n = res.t.size
         return res.selection(names).reduce(
-            res, lambda a, b: cls(names, keep, peaks, a, b), workers)
+            res, lambda a, b: cls(names, keep, peaks, a, b, n), workers)
 
     def add(self, a, b, Y):
         self.kept[:, a - self.a:b - self.a] = Y[self._keep]
@@ -132,7 +135,11 @@ class Reduction:
                 self.peaks[key].add(a, Y[rows])
 
     def merge(self, later):
-        self.kept = np.concatenate([self.kept, later.kept], axis=1)
+        a, b = later.a - self.a, later.a - self.a + later.kept.shape[1]
+        if b <= self.kept.shape[1]:
+            self.kept[:, a:b] = later.kept
+        else:
+            self.kept = np.concatenate([self.kept[:, :a], later.kept], axis=1)
         for key, peaks in self.peaks.items():
             peaks.merge(later.peaks[key])
         return self

@@ -580,10 +580,11 @@ def test_a_reduction_in_two_processes_is_the_one_in_one(run):
     names = train.coupling_force_names() + ["power_traction", "veh1.v"]
     peaks = {"peak": (names, False), "magnitude": (names, True)}
     Y = Selection(res.model, names, backend="VM").evaluate(res)
-    for workers in (1, 2):
+    # the later half merged by concatenation, or in place (room up to the run's end)
+    for workers, stop in ((1, None), (2, None), (2, res.t.size)):
         sel = Selection(res.model, names, chunk=17, backend="numpy")
-        got = sel.reduce(res, lambda a, b: _ReductionWithPid(names, names[:2], peaks, a, b),
-                         workers=workers)
+        got = sel.reduce(res, lambda a, b, stop=stop: _ReductionWithPid(
+            names, names[:2], peaks, a, b, stop), workers=workers)
         assert len(got.pids) == workers  # two: the second half by a forked child
         r = got.inner
         assert np.array_equal(r.kept, Y[:2]) and list(r.rows) == names[:2]
