@@ -330,12 +330,39 @@ def test_the_848_vehicle_state_order_runs_quoted_are_the_committed_ones():
 
 def test_the_summary_pass_before_and_after_quoted_is_the_committed_run():
     """docs/architecture.md "Outputs on demand": case (b)'s peak memory and post-processing
-    before and after the summary's chunked pass, from bench_summary_b.json (one run)."""
+    before and after the summary's chunked pass, from bench_summary_b.json (one run of two
+    alternating pairs)."""
     data = json.loads((ROOT / "benchmarks" / "results" / "bench_summary_b.json").read_text())
     doc = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
-    before, after = data["runs"]["before"][-1], data["runs"]["after"][-1]
+    (first, before), (first_after, after) = data["runs"]["before"], data["runs"]["after"]
     assert data["summaries_differ"] == []
     assert (f"peaked at **{before['process_peak_MB']:,.0f} MB** with "
             f"{before['postprocess_time_s']:.2f} s of post-processing, now at "
             f"**{after['process_peak_MB']:,.0f} MB** with "
             f"{after['postprocess_time_s']:.2f} s, the same summary") in doc
+    assert (f"{before['integration_time_s']:.1f} and {after['integration_time_s']:.1f} s of "
+            "integration") in doc
+    assert (f"{first['postprocess_time_s']:.2f} s before against "
+            f"{first_after['postprocess_time_s']:.2f} s)") in doc
+
+
+def test_the_summary_alone_quoted_is_the_committed_run():
+    """docs/architecture.md "Outputs on demand": the summary alone on saved states before
+    and after its chunked pass (least CPU time of three, the first summary's memory) and
+    its instructions, from bench_summary_states.json."""
+    data = json.loads((ROOT / "benchmarks" / "results" / "bench_summary_states.json")
+                      .read_text())
+    doc = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
+    cpu = {k: min(r["cpu_s"] for r in data[k]["runs"]) for k in ("before", "after")}
+    mem = {k: data[k]["runs"][0]["peak_after_MB"] - data[k]["runs"][0]["peak_before_MB"]
+           for k in ("before", "after")}
+    assert data["summaries_differ"] == []
+    assert (f"least CPU time of three **{cpu['before']:.2f} s** before against "
+            f"**{cpu['after']:.2f} s**, peak memory **+{mem['before']:,.0f} MB** over the "
+            f"states against **+{mem['after']:,.0f} MB**") in doc
+    n = data["after"]["instructions"]
+    assert (f"{n['the summary' + chr(39) + 's pass']:,} instructions per output time (the "
+            f"coupler forces {n['coupler forces']:,}, the energy's powers "
+            f"{n['energy powers']:,}, the wheel L/V {n['wheel L/V']:,}, the lateral coupler "
+            f"forces {n['lateral coupler forces']:,}") in doc
+    assert f"the brake pipes' {n['brake pipes']:,}" in doc
