@@ -109,6 +109,7 @@ from ltdmodel.components.brakes.loco_brake import LocoBrake
 from ltdmodel.components.brakes.pneumatic.system import (
     CELLS_PER_VEHICLE,
     PIPE_THERMAL,
+    SOLVER_DEFAULTS,
     PneumaticBrakeSystem,
 )
 from ltdmodel.components.data import catalogue as cat
@@ -539,6 +540,7 @@ class Train(Component):
                 cmds = [c for c in commands_b if c.kind != "independent"]
                 times, reductions, _ = brake_params
             self.pipe = None
+            self.solver_defaults = SOLVER_DEFAULTS
             self.pneumatic = PneumaticBrakeSystem(
                 self, P, val["pipe_pressure"], cmds, times, reductions, s_head,
                 cells=CELLS_PER_VEHICLE if cells_per_vehicle is None else cells_per_vehicle,

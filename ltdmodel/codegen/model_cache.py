@@ -8,7 +8,7 @@ build depends on, and on the next run loads it instead:
 
 * the :class:`~ltdmodel.compiler.model.Model`'s names, start values, nominal values,
   parameters (values, units, bounds), its constraints as a serialised function of ``p``,
-  and the key of its compiled library (which must still be on disk);
+  its solver defaults, and the key of its compiled library (which must still be on disk);
 * its symbolic DAE (the SX of x, z, p, t, ode, alg and the observables) as one serialised
   Function in a file of its own, read only when something asks for an expression (the
   outputs of a run, ``model.dae()``): a run's integration needs only the compiled
@@ -50,7 +50,7 @@ from ltdmodel.modelling import constraints
 from ltdmodel.modelling.component import Parameter
 
 #: version of the files' layout, part of the key
-FORMAT = 1
+FORMAT = 2
 
 #: counters for tests and benchmarks: entries loaded, saved, rebuilt after a bad file
 stats = {"hits": 0, "saves": 0, "bad_files": 0}
@@ -113,6 +113,7 @@ def save(k, model, extra=None, directory=None):
         "info": {n: (v.unit, v.description, v.kind) for n, v in model.info.items()},
         "n_equations_flat": model.n_equations_flat,
         "constraints": constraints.saved(model) if model.constraints else None,
+        "solver_defaults": model.solver_defaults,
         "extra": extra,
     }
     pkl, sx = _paths(k, directory)
@@ -200,7 +201,8 @@ def _restored(entry, symbolic):
         parameter_names=entry["parameter_names"],
         observable_names=entry["observable_names"], observables=None,
         info={n: VarInfo(n, *v) for n, v in entry["info"].items()},
-        n_equations_flat=entry["n_equations_flat"], grouped=_no_grouping(entry["name"]),
+        n_equations_flat=entry["n_equations_flat"],
+        solver_defaults=entry["solver_defaults"], grouped=_no_grouping(entry["name"]),
         symbolic=symbolic)
     if entry["constraints"]:
         constraints.restore(model, entry["constraints"])

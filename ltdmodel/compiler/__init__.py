@@ -87,4 +87,5 @@ def compile(system):  # noqa: A001 - the natural name; ltdmodel.compiler is the 
     c = Compilation(system)
     for _, run in PASSES:
         run(c)
+    c.model.solver_defaults = dict(system.solver_defaults)
     return c.model

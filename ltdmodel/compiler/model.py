@@ -28,7 +28,7 @@ class Model:
     def __init__(self, *, name, x, z, p, t, ode, alg, state_names, state_start, state_nominal,
                  alg_names, alg_start, alg_labels, parameters, parameter_names,
                  observable_names, observables, info, n_equations_flat, constraints=(),
-                 grouped=None, symbolic=None):
+                 solver_defaults=None, grouped=None, symbolic=None):
         self.name = name
         # the SX of the DAE; ``symbolic``: instead, a function that returns them on first
         # use (a model restored from the model cache, ltdmodel.codegen.model_cache: its
@@ -51,6 +51,9 @@ class Model:
         self.n_equations_flat = n_equations_flat
         #: the components' relations among parameters (ltdmodel.modelling.constraints)
         self.constraints = list(constraints)
+        #: IDAS options this model integrates with unless a caller gives its own (from the
+        #: system's ``solver_defaults``; ltdmodel.solvers.simulate.solver_options)
+        self.solver_defaults = dict(solver_defaults or {})
         self._pindex = {n: i for i, n in enumerate(parameter_names)}
         self._sindex = {n: i for i, n in enumerate(state_names)}
         self._oindex = {n: i for i, n in enumerate(observable_names)}

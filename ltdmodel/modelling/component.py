@@ -250,6 +250,12 @@ class Component:
     dotted path from the root (``train.wagon12.gear.force``).
     """
 
+    #: IDAS options (``ltdmodel.simulate``'s keywords) a system compiled from this component
+    #: as its root integrates with unless the caller gives its own: compile() copies them
+    #: into the Model's ``solver_defaults`` (a numerical property of the model's equations,
+    #: e.g. the pneumatic brake's, components.brakes.pneumatic.system.SOLVER_DEFAULTS)
+    solver_defaults = types.MappingProxyType({})
+
     def __init__(self, name):
         if not isinstance(name, str) or not _NAME.match(name) or keyword.iskeyword(name):
             raise ModelError(

@@ -134,9 +134,12 @@ def _grid_key(t):
 
 
 def solver_options(model, options):
-    """DEFAULTS updated with ``options``; vector options (IDAS's per-state ``abstolv``, on
-    the scaled states like ``abstol``) become tuples, so that they can key the caches."""
+    """DEFAULTS updated with the model's own ``solver_defaults`` (its system's, e.g. the
+    pneumatic brake's BDF order), then with ``options``; vector options (IDAS's per-state
+    ``abstolv``, on the scaled states like ``abstol``) become tuples, so that they can key
+    the caches."""
     opts = dict(DEFAULTS)
+    opts.update(model.solver_defaults)
     opts.update(options or {})
     for k, v in opts.items():
         if isinstance(v, (list, tuple, np.ndarray)):

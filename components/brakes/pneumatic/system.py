@@ -33,6 +33,7 @@ docs/architecture.md section 5).
 """
 
 import math
+import types
 
 from ltdmodel.components.brakes.pneumatic.brake_valve import (
     BRAKE_VALVE_PARAMETERS,
@@ -61,6 +62,14 @@ CELLS_PER_VEHICLE = 2
 #: (emergency wave inside 250-300 m/s); "polytropic" with the catalogue's
 #: pipe_polytropic_exponent (1, the isothermal gas) and n = 1.4 are the options measured
 PIPE_THERMAL = "heat-transfer"
+#: IDAS options of a train with the pneumatic brake (its Model's solver_defaults; a
+#: caller's options override them).  BDF order at most 2: orders 3-5 are not A-stable, and
+#: the pipe's acoustic modes are weakly damped (the emptied pipe rings in an emergency):
+#: at orders up to 5 the emergency's step count was bimodal, about 15,500 or 17,600 steps
+#: by rounding, at order 2 16,700-17,000 at four starting speeds and the run 16-25 % cheaper;
+#: against a run at 100x tighter tolerances its errors are as small as order 5's
+#: (benchmarks/results/bdf_order_accuracy.txt, docs/validation.md "Cost")
+SOLVER_DEFAULTS = types.MappingProxyType({"max_multistep_order": 2})
 #: m^3: the head's closed front hose (the dead end before the first segment)
 HEAD_VOLUME = 0.5e-3
 #: the cylinder's keywords from the train-wide parameters
