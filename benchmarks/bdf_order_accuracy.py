@@ -2,7 +2,7 @@
 integrated at a 100x tighter tolerance: which order is nearer the converged answer.
 
 Usage: PYTHONPATH=. python benchmarks/bdf_order_accuracy.py [--cases emergency,full-service]
-       [--out benchmarks/results/bdf_order_accuracy]
+       [--pipe-thermal LAW] [--out benchmarks/results/bdf_order_accuracy]
 
 Each case (benchmarks/plot_pneumatic.build: the 212-vehicle 1+1 train, wedge gear, the
 heat-transfer pipe) is compiled once and run on the validated 50 ms grid:
@@ -16,7 +16,10 @@ heat-transfer pipe) is compiled once and run on the validated 50 ms grid:
 Reported per run: braking distance, largest coupler force and its vehicle, the spread of
 the cylinders' 50 % times (``cylinder_half_time_s``, head to tail), the emergency wave speed
 (plot_pneumatic.wave_speed), steps and CPU time, and each quantity's difference from the
-reference.  Measurement only: the results file is read by docs/validation.md's text.
+reference.  ``--write-docs`` writes docs/validation.md's table (between its
+``bdf_order_accuracy`` markers) from the committed JSON files, this script's default run and
+``--pipe-thermal polytropic --cases full-service --out ..._polytropic`` (the isothermal gas),
+without running anything; tests/docs/test_quoted_results.py checks it.
 """
 
 import argparse
@@ -28,13 +31,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import ltdmodel as ltd  # noqa: E402
 import numpy as np  # noqa: E402
+import plot_pneumatic  # noqa: E402
 from ltdmodel.components.train.outputs import brake_timing  # noqa: E402
 from ltdmodel.components.train.spec import TOLERANCES  # noqa: E402
 from ltdmodel.studies.rigs import analyse  # noqa: E402
 
-import plot_pneumatic  # noqa: E402
+import ltdmodel as ltd  # noqa: E402
 
 DT = 0.05  # s: the validated runs' grid
 TIGHTER = 100.0
@@ -67,21 +70,64 @@ def one(case, train, model, t_end, label, opts):
             "steps": int(res.stats["nsteps"]), "cpu_s": cpu, "load": os.getloadavg()[0]}
 
 
+ROOT = Path(__file__).parents[1]
+OUT = ROOT / "benchmarks" / "results" / "bdf_order_accuracy"
+FILES = (OUT.with_suffix(".json"), OUT.with_name(OUT.name + "_polytropic.json"))
+DOC = ROOT / "docs" / "validation.md"
+BEGIN = ("<!-- bdf_order_accuracy:begin (generated: benchmarks/bdf_order_accuracy.py "
+         "--write-docs) -->")
+END = "<!-- bdf_order_accuracy:end -->"
+
 QUANTITIES = ("braking_distance_m", "max_coupler_force_kN", "cylinder_half_spread_s",
               "wave_speed_m_per_s")
+
+
+def render(files=FILES):
+    """docs/validation.md's table of the committed runs (each file's rows, reference first)."""
+    lines = ["| case (pipe law) | run | steps | CPU (s) | distance (m) | largest force (kN, "
+             "vehicle) | cylinders' 50 % spread (s) |", "|---|---|---|---|---|---|---|"]
+    for path in files:
+        d = json.loads(path.read_text())
+        law = d.get("pipe_thermal") or "heat-transfer"
+        law = "isothermal" if law == "polytropic" else law
+        for r in sorted(d["rows"], key=lambda r: (r["case"], r["run"] != "reference")):
+            def cell(q, fmt, r=r):
+                value = fmt.format(r[q])
+                return value if r["run"] == "reference" else f"{value} ({r['error'][q]:+.3g})"
+            lines.append(
+                f"| {r['case']} ({law}) | {r['run']} | {r['steps']:,} | {r['cpu_s']:.1f} | "
+                f"{cell('braking_distance_m', '{:.2f}')} | "
+                f"{cell('max_coupler_force_kN', '{:.1f}')}, {r['max_force_vehicle']} | "
+                f"{cell('cylinder_half_spread_s', '{:.3f}')} |")
+    return "\n".join(lines)
+
+
+def write_docs():
+    doc = DOC.read_text()
+    head, rest = doc.split(BEGIN)
+    _, tail = rest.split(END)
+    DOC.write_text(head + BEGIN + "\n" + render() + "\n" + END + tail)
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", default="emergency,full-service")
+    ap.add_argument("--pipe-thermal", default=None,
+                    help="the pipe's thermal law (default the train's, heat-transfer)")
     ap.add_argument("--out", default="benchmarks/results/bdf_order_accuracy")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="only write docs/validation.md's table from the committed JSON")
     a = ap.parse_args()
+    if a.write_docs:
+        write_docs()
+        return
     lines = [f"bdf_order_accuracy ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
              f"load {os.getloadavg()[0]:.2f} at the start): the validated pneumatic runs at "
-             f"BDF order 5 and 2 against a reference at {TIGHTER:g}x tighter tolerances"]
+             f"BDF order 5 and 2 against a reference at {TIGHTER:g}x tighter tolerances"
+             + (f", pipe {a.pipe_thermal}" if a.pipe_thermal else "")]
     rows = []
     for case in a.cases.split(","):
-        train, t_end = plot_pneumatic.build(case, "pneumatic", None)
+        train, t_end = plot_pneumatic.build(case, "pneumatic", None, a.pipe_thermal)
         model = ltd.compile(train)
         runs = {label: one(case, train, model, t_end, label, opts)
                 for label, opts in settings().items()}
@@ -101,7 +147,8 @@ def main():
                    f"{r['wave_speed_m_per_s']:.1f} m/s") +
                 f"; {r['steps']:,} steps, CPU {r['cpu_s']:.1f} s, load {r['load']:.2f}")
             print(lines[-1], flush=True)
-    Path(a.out + ".json").write_text(json.dumps({"rows": rows, "tighter": TIGHTER},
+    Path(a.out + ".json").write_text(json.dumps({"rows": rows, "tighter": TIGHTER,
+                                                 "pipe_thermal": a.pipe_thermal},
                                                 indent=1) + "\n")
     Path(a.out + ".txt").write_text("\n".join(lines) + "\n")
 

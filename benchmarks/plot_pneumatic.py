@@ -16,7 +16,9 @@ repository root: ``PYTHONPATH=. python benchmarks/plot_pneumatic.py``
 (``--cases full-service`` for one; ``--wagons N`` for a smaller train, then nothing is
 written under docs/; ``--pipe-thermal LAW`` runs the pneumatic brake's pipe with another
 thermal law than the default, components.brakes.pneumatic.system.PIPE_THERMAL, and writes
-docs/results/pneumatic_brake_LAW.json and benchmarks/results/bench_pneumatic_LAW.* only).
+docs/results/pneumatic_brake_LAW.json and benchmarks/results/bench_pneumatic_LAW.* only;
+with ``--pipe-thermal polytropic --polytropic-exponent 1.4``, the adiabatic gas,
+pneumatic_brake_adiabatic.json).
 """
 
 import argparse
@@ -36,11 +38,12 @@ TAIL_LAG, T_EMERGENCY = 3.5, 80.0
 CASES = ("full-service", "emergency")
 
 
-def build(case, brake, wagons, thermal=None):
+def build(case, brake, wagons, thermal=None, exponent=None):
     kw = {"pipe_thermal": thermal} if brake == "pneumatic" and thermal else {}
+    gas = {"pipe_polytropic_exponent": exponent} if brake == "pneumatic" and exponent else {}
     if case == "full-service":
-        return build_train("wedge", wagons, brake=brake, **kw), T_END
-    return build_train("wedge", wagons, params={"tail_lag": TAIL_LAG},
+        return build_train("wedge", wagons, brake=brake, params=gas, **kw), T_END
+    return build_train("wedge", wagons, params={"tail_lag": TAIL_LAG, **gas},
                        brake_commands=[BrakeCommand(0.0, "emergency")], brake=brake,
                        **kw), T_EMERGENCY
 
@@ -56,8 +59,8 @@ def wave_speed(train, drop, before):
     return float(np.polyfit(t[use], x[use], 1)[0])
 
 
-def run(case, brake, wagons, thermal=None):
-    train, t_end = build(case, brake, wagons, thermal)
+def run(case, brake, wagons, thermal=None, exponent=None):
+    train, t_end = build(case, brake, wagons, thermal, exponent)
     load0 = os.getloadavg()[0]
     model, res, compile_s = run_braking(train, t_end=t_end, dt=0.05)
     a = analyse(train, res, t_cmd=0.0)
@@ -230,12 +233,22 @@ def main():
                    help="only write docs/validation.md's table from the committed JSON")
     p.add_argument("--pipe-thermal", default=PIPE_THERMAL,
                    help=f"the pneumatic pipe's thermal law (default {PIPE_THERMAL})")
+    p.add_argument("--polytropic-exponent", type=float, default=None,
+                   help="with --pipe-thermal polytropic: the pipe gas's exponent (the "
+                        "catalogue's pipe_polytropic_exponent by default; 1.4, the adiabatic "
+                        "gas, writes pneumatic_brake_adiabatic.json)")
     a = p.parse_args()
     if a.write_docs:
         write_docs()
         return
     docs = a.wagons is None
     other = "" if a.pipe_thermal == PIPE_THERMAL else "_" + a.pipe_thermal.replace("-", "_")
+    if a.polytropic_exponent is not None:
+        if a.pipe_thermal != "polytropic":
+            p.error("--polytropic-exponent needs --pipe-thermal polytropic")
+        if a.polytropic_exponent != 1.0:
+            other = "_adiabatic" if a.polytropic_exponent == 1.4 else \
+                f"_polytropic_{a.polytropic_exponent:g}"
     results, rows = {}, []
     done = Path(f"docs/results/pneumatic_brake{other}.json")
     if docs and done.exists():  # the cases not run now are kept
@@ -247,7 +260,8 @@ def main():
     for case in a.cases:
         runs = {}
         for brake in ("calibrated", "pneumatic"):
-            out, train, res = run(case, brake, a.wagons, a.pipe_thermal)
+            out, train, res = run(case, brake, a.wagons, a.pipe_thermal,
+                                  a.polytropic_exponent)
             print(f"{case} {brake}: {out['braking_distance_m']:.0f} m, "
                   f"{out['max_coupler_force_kN']:.0f} kN, {out['solver_steps']} steps, "
                   f"{out['integration_s']:.1f} s, wave {out['wave_speed_m_per_s']}", flush=True)

@@ -19,6 +19,8 @@ The paper gives neither the grade nor the speed nor the locomotive effort; assum
   tension positive.
 """
 
+import time
+
 import ltdmodel.studies
 import numpy as np
 from ltdmodel.components.data.consist import load_consist
@@ -71,8 +73,10 @@ def run(args):
     options = (args.gear, getattr(args, "tables", "softplus"),
                getattr(args, "brake", "calibrated"))
     # the train's record and compiled model, from the model cache on a warm run
+    tb = time.perf_counter()
     train, model, _ = built(("cycle-braking", *options), lambda: build(*options),
                             (ltdmodel.studies,))
+    build_s = time.perf_counter() - tb
     t = np.linspace(0.0, T_END, int(round(T_END / DT)) + 1)  # full-braking's sampling
     res = ltd.simulate(model, t, **TOLERANCES)
     k = train.wagon_number.index(WAGON)  # 0-based vehicle index
@@ -89,7 +93,9 @@ def run(args):
         "max_coupler_force_kN": float(np.abs(F[:, window]).max() / 1e3),
         "energy_MJ": energy,
         "energy_balance_error": balance_error(energy),
+        "compile_time_s": build_s + res.build_time,  # the JSON's build_time_s
         "wall_time_s": res.wall_time,
+        "solver_steps": int(res.stats.get("nsteps", 0)),
         **brake_timing(train, res),
         "figures": [],
     }

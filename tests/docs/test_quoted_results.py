@@ -326,3 +326,60 @@ def test_the_848_vehicle_state_order_runs_quoted_are_the_committed_ones():
         us = 1e6 * r["integration_s"] / r["steps"]
         assert f"{r['steps']:,} steps at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc \
             or f"{r['steps']:,} at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc, r
+
+
+def test_the_bdf_order_table_is_the_committed_runs_and_order_two_is_as_accurate():
+    """docs/validation.md's "Rerun at BDF order 2": its table is generated from the committed
+    runs (benchmarks/bdf_order_accuracy.py --write-docs), each reference run is at 100x the
+    studies' tolerances, and what the text concludes holds in them: order 2 is no farther
+    from the reference than order 5 by more than 0.1 % of the reference's value."""
+    from ltdmodel.components.train.spec import TOLERANCES
+
+    import benchmarks.bdf_order_accuracy as bench
+
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render().strip()
+    for path in bench.FILES:
+        rows = {(r["case"], r["run"]): r for r in json.loads(path.read_text())["rows"]}
+        for case in {c for c, _ in rows}:
+            ref = rows[(case, "reference")]
+            assert ref["options"]["reltol"] == pytest.approx(TOLERANCES["reltol"] / 100)
+            o5, o2 = rows[(case, "order 5")], rows[(case, "order 2")]
+            assert o2["options"]["max_multistep_order"] == 2
+            for q in ("braking_distance_m", "max_coupler_force_kN", "cylinder_half_spread_s"):
+                assert abs(o2["error"][q]) <= abs(o5["error"][q]) + 1e-3 * abs(ref[q]), (case, q)
+
+
+def test_where_the_pneumatic_default_disagrees_quotes_the_committed_runs():
+    """docs/validation.md's "Where the default disagrees with the experiment more than the
+    calibrated brake": each number from pneumatic_brake*.json, full_braking_lookup_pneumatic
+    .json and the paper's Table 3 (studies.full_braking.PAPER)."""
+    from ltdmodel.studies.full_braking import PAPER
+
+    res = ROOT / "docs" / "results"
+    runs = json.loads((res / "pneumatic_brake.json").read_text())["full-service"]
+    iso = json.loads((res / "pneumatic_brake_polytropic.json").read_text())["full-service"]
+    lookup = json.loads((res / "full_braking_lookup_pneumatic.json").read_text())
+    exp = PAPER["experiment"]
+    doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    start = doc.index("**Where the default disagrees with the experiment")
+    text = doc[start:doc.index("What sets the wave", start)]
+    pn, cal, ip = runs["pneumatic"], runs["calibrated"], iso["pneumatic"]
+
+    def pct(run, key):
+        return f"{100 * (run[key] / exp[key] - 1):+.1f} %".replace("+-", "-")
+
+    F, t, s = "max_coupler_force_kN", "braking_time_s", "braking_distance_m"
+    for fragment in (
+            f"its largest coupler force, {pn[F]:,.0f} kN, is {pct(pn, F)} from the "
+            f"experiment's {exp[F]:,.0f} kN, the calibrated brake's (fitted to this train) "
+            f"{pct(cal, F)}, the isothermal gas's {pct(ip, F)}",
+            f"its time, {pn[t]:.1f} s, {pct(pn, t)} (calibrated {pct(cal, t)})",
+            f"the wagon of the largest force, {pn['max_force_wagon']}, is in the front half",
+            f"Its distance, {pn[s]:,.0f} m, is {pct(pn, s)} from the experiment (calibrated "
+            f"{pct(cal, s)}, isothermal {pct(ip, s)})",
+            f"{lookup[s]:,.0f} m ({pct(lookup, s)}), {lookup[t]:.1f} s, {lookup[F]:,.0f} kN "
+            f"({pct(lookup, F)}) at wagon {lookup['max_force_wagon']}",
+            f"({pn['wave_speed_m_per_s']:.0f} against {ip['wave_speed_m_per_s']:.0f} m/s"):
+        assert fragment in text, fragment

@@ -3,10 +3,10 @@ compiled model integrates with them unless the caller gives its own options, the
 the whole-model cache, and the pneumatic brake's train declares its BDF order."""
 
 import numpy as np
+from ltdmodel.components.brakes.pneumatic.system import SOLVER_DEFAULTS
 
 import ltdmodel as ltd
 from ltdmodel.codegen import library, model_cache
-from ltdmodel.components.brakes.pneumatic.system import SOLVER_DEFAULTS
 
 T = np.linspace(0.0, 0.2, 201)  # s: about 4.5 periods of the two-mass spring
 
