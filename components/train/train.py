@@ -325,13 +325,6 @@ class Train(Component):
             raise ModelError(f"Train '{name}': the catalogue's pipe_polytropic_exponent {n:g} "
                              f"has no effect with pipe_thermal={thermal!r}: build the train "
                              "with pipe_thermal='polytropic' to use it, or leave it at 1")
-        own = next((t for t in self.types if t.air_brake_modelled and t.brake is not None and (
-            not t.brake.plain_rigging or not t.brake.friction.is_default)), None)
-        if brake == "pneumatic" and own is not None:
-            raise ModelError(f"Train '{name}': vehicle type '{own.name}' has its own rigging "
-                             "efficiency table, return spring or shoe-friction law, which only "
-                             "the calibrated brake takes (the pneumatic cylinder has its own "
-                             "piston spring); use brake='calibrated'")
         if brake == "pneumatic" and not self._locos:  # a rake on its own
             raise ModelError(f"Train '{name}': brake='pneumatic' needs a locomotive "
                              "(its automatic brake valve charges and commands the pipe)")

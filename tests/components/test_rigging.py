@@ -186,17 +186,33 @@ def test_the_sample_real_train_uses_a_hand_brake_a_ramp_and_the_independent_brak
     assert loc.gain == pytest.approx(330e3 / 300e3)
 
 
-def test_a_hand_brake_entry_without_one_and_own_rigging_on_the_pneumatic_brake(tmp_path):
+def test_a_hand_brake_entry_without_one(tmp_path):
     (tmp_path / "v.toml").write_text('name = "v"\n\n[[vehicles]]\ntype = "HXD1"\n\n'
                                      '[[vehicles]]\ntype = "C80"\nhand_brake = true\n')
     with pytest.raises(InputFileError) as err:
         load_consist(tmp_path / "v.toml")
     assert str(err.value) == ("v.toml, line 8: 'hand_brake' needs a hand brake in the "
                               "catalogue entry of 'C80' (hand_brake_kN)")
-    cat = wagon(tmp_path, brake=SPRING_AND_TABLE)
-    with pytest.raises(ModelError) as err:
-        Train.from_types(["HXD1", "C80N"], catalogue=cat, brake="pneumatic")
-    assert str(err.value) == (
-        "Train 'train': vehicle type 'C80N' has its own rigging efficiency table, return "
-        "spring or shoe-friction law, which only the calibrated brake takes (the pneumatic "
-        "cylinder has its own piston spring); use brake='calibrated'")
+
+
+def test_the_pneumatic_brake_takes_a_types_own_rigging_and_friction_table(tmp_path):
+    """The pneumatic cylinder's pressure through the type's rigging law (spring, efficiency
+    table) and friction table: the calibrated brake's closed forms at the same pressure."""
+    friction = ("\n[C80N.brake.shoe_friction]\nspeed_kmh = [0.0, 40.0, 120.0]\n"
+                "coefficient = [0.40, 0.35, 0.30]")
+    cat = wagon(tmp_path, brake=SPRING_AND_TABLE + friction)
+    train = Train.from_types(["HXD1", "C80N", "C80N"], catalogue=cat, brake="pneumatic",
+                             v0=80 / 3.6, params={"reduction": 170e3})
+    res = train.simulate(40.0, dt=0.25)
+    b = cat.vehicle_type("C80N").brake
+    p, K, F = res["brk2.p"], res["brk2.cyl.shoe_force"], res["brk2.force"]
+    # away from the law's smoothed corners (the spring's 29.6 kPa, the table's 100 and 300)
+    away = (p > 60e3) & (np.abs(p - 100e3) > 5e3) & (np.abs(p - 300e3) > 5e3)
+    assert away.sum() >= 10 and p.max() > 350e3
+    np.testing.assert_allclose(K[away], [b.total_shoe_force(pk) for pk in p[away]],
+                               rtol=1e-3)
+    moving = away & (res["veh2.v"] > 1.0)
+    assert moving.sum() >= 10
+    np.testing.assert_allclose(F[moving] / K[moving],
+                               np.interp(3.6 * res["veh2.v"][moving], [0, 40, 120],
+                                         [0.40, 0.35, 0.30]), rtol=2e-3)

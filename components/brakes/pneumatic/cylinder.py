@@ -15,7 +15,11 @@ the clearance volume (pipe from the valve included).  The shoe force is today's 
 (components.brakes.brake_cylinder.tread_brake_force) of the gauge pressure:
 ``K = brake_scale * total_shoe_force(p - p_atm)``; the return spring's force is in the
 rigging efficiency, as in the calibrated brake, so that both brakes give the same force at
-the same cylinder pressure.
+the same cylinder pressure.  A vehicle type with its own rigging (an efficiency table, a
+return spring) or shoe friction law gets the calibrated brake's law of it
+(components.brakes.rigging.shoe_force and brake_force, its corners smoothed over
+RIGGING_WIDTH): the same force at the same pressure again.  The piston's travel and the
+gas volume stay those of the train-wide ``spring_preload`` and ``spring_rate``.
 
 State ``p`` (Pa, absolute, nominal 1e5).  Parameters: ``dead_volume`` (m^3), ``stroke`` (m),
 ``spring_preload`` (N), ``spring_rate`` (N/m), and the shoe law's ``friction_k``,
@@ -24,7 +28,7 @@ State ``p`` (Pa, absolute, nominal 1e5).  Parameters: ``dead_volume`` (m^3), ``s
 """
 
 import casadi as ca
-from ltdmodel.components.brakes.brake_cylinder import tread_brake_force
+from ltdmodel.components.brakes.rigging import brake_force, shoe_force, tread_brake_force
 
 from ltdmodel.modelling.component import Component, der
 from ltdmodel.modelling.pneumatic.air import P_ATM, P_NOMINAL, R_AIR, T_AIR
@@ -33,6 +37,9 @@ from ltdmodel.modelling.smooth import softplus
 
 #: relative rounding of the piston's two stops (of the stroke)
 TRAVEL_WIDTH = 0.02
+#: Pa: the smoothing of a type's own rigging law (its spring's bearing point, its efficiency
+#: table), the calibrated BrakeCylinder's default pressure_width
+RIGGING_WIDTH = 1e3
 
 
 class PneumaticCylinder(Component):
@@ -68,8 +75,12 @@ class PneumaticCylinder(Component):
         self.equation(port.p == p)
         self.equation(der(p) == R_AIR * T_AIR * port.m_flow / (V + p * dV_dp))
         gauge = p - P_ATM
-        K = scale * self.gain * gauge
-        Fb = tread_brake_force(fl.v, K, fk, fa, fb, w)
+        if brake.plain_rigging and brake.friction.is_default:  # the validated law
+            K = scale * self.gain * gauge
+            Fb = tread_brake_force(fl.v, K, fk, fa, fb, w)
+        else:  # the type's own rigging or friction law (components.brakes.rigging)
+            K = scale * shoe_force(brake, gauge, RIGGING_WIDTH)
+            Fb = brake_force(fl.v, K, brake.friction, fk, fa, fb, w)
         self.equation(fl.f == Fb)
         self.output("gauge", gauge, "Pa", "brake-cylinder pressure (gauge)")
         self.output("travel", travel, "m", "piston travel")
