@@ -1,0 +1,65 @@
+"""The sample consists of studies/consists/ that name no brake model, run by ``ltd simulate``
+with each brake model: what making the pneumatic brake ltd simulate's default would change
+for them (issue 22: "ltd simulate defaults to the pneumatic brake once it validates").
+
+Each run is its own process (``ltd simulate CONSIST --t-end T --brake B --json
+--no-plots``, the catalogue's data, the kernel store warm from the first run of a brake
+model); recorded: the summary's forces, distance, steps and run times, and the process's
+peak memory.  Measurement only; docs/validation.md ("The default of ltd simulate") quotes
+benchmarks/results/pneumatic_default_samples.json.
+
+Usage: PYTHONPATH=. python benchmarks/pneumatic_default_samples.py
+"""
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).parents[1]
+OUT = ROOT / "benchmarks" / "results" / "pneumatic_default_samples.json"
+#: consist (studies/consists/NAME.toml) and the length of its run (s, its file's comment)
+SAMPLES = (("freight_30", 1100.0), ("dp_2p100p1p100", 300.0), ("real_train", 480.0),
+           ("shuohuang_1p1_drive", 1800.0))
+KEYS = ("brake_model", "n_vehicles", "max_draft_kN", "max_buff_kN", "distance_m",
+        "solver_steps", "build_time_s", "integration_time_s", "postprocess_time_s",
+        "total_time_s", "peak_memory_MB")
+
+
+def one(name, t_end, brake):
+    cmd = [sys.executable, "-m", "ltdmodel.cli", "simulate",
+           str(ROOT / "studies" / "consists" / f"{name}.toml"), "--t-end", f"{t_end:g}",
+           "--brake", brake, "--json", "--no-plots"]
+    load0 = os.getloadavg()[0]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    row = {"consist": name, "t_end_s": t_end, "brake": brake, "status": done.returncode,
+           "load": [load0, os.getloadavg()[0]],
+           "children_peak_MB": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+           if resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss > before else None}
+    if done.returncode == 0:
+        summary = json.loads(done.stdout)
+        row.update({k: summary.get(k) for k in KEYS})
+    else:
+        row["error"] = done.stderr.strip().splitlines()[-1:]
+    return row
+
+
+def main():
+    rows = []
+    for name, t_end in SAMPLES:
+        for brake in ("calibrated", "pneumatic"):
+            rows.append(one(name, t_end, brake))
+            r = rows[-1]
+            print(json.dumps({k: r.get(k) for k in ("consist", "brake", "status",
+                                                     "integration_time_s", "build_time_s",
+                                                     "peak_memory_MB", "load")}), flush=True)
+    OUT.write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                               "rows": rows}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
