@@ -8,7 +8,9 @@ model); recorded: the summary's forces, distance, steps and run times, and the p
 peak memory.  Measurement only; docs/validation.md ("The default of ltd simulate") quotes
 benchmarks/results/pneumatic_default_samples.json.
 
-Usage: PYTHONPATH=. python benchmarks/pneumatic_default_samples.py
+Usage: PYTHONPATH=. python benchmarks/pneumatic_default_samples.py  (``--write-docs``: only
+the table of docs/validation.md from the committed JSON; tests/docs/test_quoted_results.py
+checks it)
 """
 
 import json
@@ -27,6 +29,35 @@ SAMPLES = (("freight_30", 1100.0), ("dp_2p100p1p100", 300.0), ("real_train", 480
 KEYS = ("brake_model", "n_vehicles", "max_draft_kN", "max_buff_kN", "distance_m",
         "solver_steps", "build_time_s", "integration_time_s", "postprocess_time_s",
         "total_time_s", "peak_memory_MB")
+
+
+DOC = ROOT / "docs" / "validation.md"
+BEGIN = ("<!-- pneumatic_default_samples:begin (generated: benchmarks/pneumatic_default_samples.py"
+         " --write-docs) -->")
+END = "<!-- pneumatic_default_samples:end -->"
+
+
+def render(data):
+    """docs/validation.md's table: per consist, each brake model's results and costs."""
+    rows = {(r["consist"], r["brake"]): r for r in data["rows"]}
+    lines = ["| consist (run) | brake | distance (m) | largest draft / buff (kN) | IDAS steps | "
+             "build / integration (s) | peak memory (MB) |", "|---|---|---|---|---|---|---|"]
+    for name, t_end in SAMPLES:
+        for brake in ("calibrated", "pneumatic"):
+            r = rows[(name, brake)]
+            lines.append(f"| {name} ({t_end:,.0f} s) | {brake} | {r['distance_m']:,.0f} | "
+                         f"{r['max_draft_kN']:,.0f} / {r['max_buff_kN']:,.0f} | "
+                         f"{r['solver_steps']:,} | {r['build_time_s']:.1f} / "
+                         f"{r['integration_time_s']:.1f} | {r['peak_memory_MB']:,.0f} |")
+    return "\n".join(lines)
+
+
+def write_docs():
+    doc = DOC.read_text()
+    head, rest = doc.split(BEGIN)
+    _, tail = rest.split(END)
+    DOC.write_text(head + BEGIN + "\n" + render(json.loads(OUT.read_text())) + "\n" + END
+                   + tail)
 
 
 def one(name, t_end, brake):
@@ -49,6 +80,9 @@ def one(name, t_end, brake):
 
 
 def main():
+    if sys.argv[1:] == ["--write-docs"]:
+        write_docs()
+        return
     rows = []
     for name, t_end in SAMPLES:
         for brake in ("calibrated", "pneumatic"):

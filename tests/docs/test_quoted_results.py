@@ -383,3 +383,26 @@ def test_where_the_pneumatic_default_disagrees_quotes_the_committed_runs():
             f"({pct(lookup, F)}) at wagon {lookup['max_force_wagon']}",
             f"({pn['wave_speed_m_per_s']:.0f} against {ip['wave_speed_m_per_s']:.0f} m/s"):
         assert fragment in text, fragment
+
+
+def test_the_pneumatic_default_samples_table_is_the_committed_runs():
+    """docs/validation.md's "The default of ltd simulate": its table is generated from
+    benchmarks/results/pneumatic_default_samples.json, every sample ran with both brakes,
+    and the ranges the text quotes hold in it."""
+    import benchmarks.pneumatic_default_samples as bench
+
+    data = json.loads(bench.OUT.read_text())
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render(data)
+    rows = {(r["consist"], r["brake"]): r for r in data["rows"]}
+    assert all(r["status"] == 0 for r in data["rows"])
+    memory = [rows[(n, "pneumatic")]["peak_memory_MB"] / rows[(n, "calibrated")]["peak_memory_MB"]
+              for n, _ in bench.SAMPLES]
+    distance = [abs(rows[(n, "pneumatic")]["distance_m"] / rows[(n, "calibrated")]["distance_m"]
+                    - 1) for n, _ in bench.SAMPLES]
+    text = " ".join(doc.split())
+    assert f"memory {min(memory):.1f}-{max(memory):.1f}x the calibrated brake's" in text
+    assert f"distances up to {round(100 * max(distance))} % apart" in text
+    assert rows[("freight_30", "pneumatic")]["peak_memory_MB"] > 300
+    assert rows[("shuohuang_1p1_drive", "pneumatic")]["peak_memory_MB"] > 2 * 1500
