@@ -585,14 +585,21 @@ def sensitivity_dae_function(model, quad, pnom, n_extra, method, *, compiler="gc
 
 def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True, fused=True):
     """The cache key of the grouped library of ``model`` (cached on the model): a hash of
-    the serialised flat residual (whose numerics the grouped kernels reproduce), the
-    states' nominal values, the layout version, the compiler, its flags and CasADi's
-    version (and, for the MX path of the kernels, ``fused`` False).  It needs no
-    grouping, so a cached library is found without running the group-by-type pass at
-    all.  The number of threads is not in it (:func:`set_threads`)."""
+    what the library is built from, the grouped DAE (:func:`grouped_fingerprint`: each
+    template's serialisation and its index maps, the constants), the states' nominal
+    values, the layout version, the compiler, its flags and CasADi's version (and, for
+    the MX path of the kernels, ``fused`` False).  It runs the group-by-type pass, which
+    a cold build needs anyway, and costs per template, not per instance (serialising the
+    flat residual of 212 vehicles took 0.18 s, 14 MB).  A model without a grouped DAE is
+    keyed by its serialised flat residual.  The number of threads is not in it
+    (:func:`set_threads`)."""
     def key():
         h = hashlib.sha256()
-        h.update(model.residual_function().serialize().encode())
+        grouped = model.grouped
+        if grouped is None:
+            h.update(model.residual_function().serialize().encode())
+        else:
+            h.update(grouped_fingerprint(grouped))
         h.update(model.state_nominal.tobytes())
         if kernels:
             from ltdmodel.codegen.kernels import vector_flags
@@ -607,6 +614,25 @@ def grouped_key(model, compiler="gcc", flags=GROUPED_FLAGS, kernels=True, fused=
         return h.hexdigest()[:24]
 
     return model.function(_key_memo(compiler, flags, kernels, fused), key)
+
+
+def grouped_fingerprint(grouped):
+    """The digest (bytes) of everything the compiled library reads of a GroupedDAE
+    (ltdmodel.compiler.grouping): the sizes, each group's template (its serialisation:
+    the operations and constants of one instance), its index map into the work vector
+    (``gather``), output base and level, the levels, the ode and alg indices and the
+    lifted constants.  Not the instances' names: a renamed component is the same library."""
+    h = hashlib.sha256(repr((grouped.nx, grouped.nz, grouped.np, grouped.n_work,
+                             grouped.levels)).encode())
+    for g in grouped.groups:
+        h.update(repr((g.name, g.base, g.level, g.gather.shape, g.gather.dtype.str)).encode())
+        h.update(g.template.serialize().encode())
+        h.update(g.gather.tobytes())
+    for a in (grouped.ode_index, grouped.alg_index, grouped.constants):
+        a = np.ascontiguousarray(a)
+        h.update(repr((a.shape, a.dtype.str)).encode())
+        h.update(a.tobytes())
+    return h.digest()
 
 
 def _key_memo(compiler, flags, kernels, fused=True):
