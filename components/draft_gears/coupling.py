@@ -44,8 +44,9 @@ from ltdmodel.components.draft_gears.series import series_curve
 from ltdmodel.components.vehicles.vehicle import Vehicle
 
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.instances import instance_of
 
-__all__ = ["Coupling", "series_curve"]
+__all__ = ["Coupling", "coupling_like", "series_curve"]
 
 
 def Coupling(name, front, rear, model="wedge", gap=0.010, friction=None,  # noqa: N802
@@ -65,6 +66,14 @@ def Coupling(name, front, rear, model="wedge", gap=0.010, friction=None,  # noqa
     registry.check_kinds(cls, front, rear, f"Coupling '{name}'")
     kw.setdefault("gap", gap)
     return _oriented(cls.couple(name, front, rear, friction, **kw))
+
+
+def coupling_like(unit, name):
+    """The unit that ``Coupling(name, ...)`` would build from the arguments that built
+    ``unit``, bound to ``unit`` as its prototype (ltdmodel.modelling.instances: its
+    declarations on fresh symbols by one Function call, not built again in Python): for a
+    train's couplings between vehicles of the same gear types."""
+    return _oriented(instance_of(unit, name))
 
 
 def _oriented(unit):

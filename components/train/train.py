@@ -113,7 +113,7 @@ from ltdmodel.components.brakes.pneumatic.system import (
 )
 from ltdmodel.components.data import catalogue as cat
 from ltdmodel.components.draft_gears import registry as gear_registry
-from ltdmodel.components.draft_gears.coupling import Coupling
+from ltdmodel.components.draft_gears.coupling import Coupling, coupling_like
 from ltdmodel.components.train.brake_commands import BrakeCommand, check_commands
 from ltdmodel.components.train.energy import declare_energy_outputs
 from ltdmodel.components.train.equilibrium import EquilibriumStart, static_stroke
@@ -144,6 +144,7 @@ from ltdmodel.components.vehicles.vehicle import Vehicle
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling.component import Component, declared_parameter, der, time
 from ltdmodel.modelling.smooth import smooth_abs, softplus
+from ltdmodel.modelling.templates import building_directly
 
 __all__ = ["ALIASES", "DEFAULTS", "STICK_DAMPING", "TOLERANCES", "Train", "VehicleSpec"]
 
@@ -234,6 +235,7 @@ class Train(Component):
         self.vehicles, self.couplings, self.brakes, self.locomotives = [], [], [], []
         self.loco_brakes, self.hand_brakes = [], []
         self._units = []  # (front gear data, rear gear data, model) of each coupling
+        self._prototypes = {}  # (front gear, rear gear, model) -> its first coupling
         group_cmds = None
         independent = brake_params[2] if brake_params is not None else None
         for k, t in enumerate(self.types, start=1):
@@ -638,10 +640,18 @@ class Train(Component):
         rear = catalogue.draft_gear(self.types[k].draft_gear)
         cls = gear_registry.coupling_model(self._gear, front, rear,
                                            f"Train '{self.name}': coupling {k}")
-        kw = dict(gear_kw)
-        if cls.type_parameters:
-            kw["friction"] = self._laws
-        c = self.add(Coupling(f"cpl{k}", front, rear, model=cls.model, **kw))
+        # every unit of a train between gears of the same types is built from the same
+        # arguments: the first is built, the others are bound to it
+        prototype = (None if building_directly()
+                     else self._prototypes.get((front.name, rear.name, cls.model)))
+        if prototype is None:
+            kw = dict(gear_kw)
+            if cls.type_parameters:
+                kw["friction"] = self._laws
+            c = self.add(Coupling(f"cpl{k}", front, rear, model=cls.model, **kw))
+            self._prototypes[front.name, rear.name, cls.model] = c
+        else:
+            c = self.add(coupling_like(prototype, f"cpl{k}"))
         self.couplings.append(c)
         self._units.append((front, rear, cls.model))
         self.connect(self.vehicles[k - 1].rear, c.flange_b)

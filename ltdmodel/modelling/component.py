@@ -166,21 +166,38 @@ class LazyText:
     printing an expression costs about as much as building it, and labels are read only
     by error messages."""
 
-    __slots__ = ("_make", "_text", "_limit")
+    __slots__ = ("_make", "_text", "_limit", "exprs")
 
-    def __init__(self, make, limit=None):
-        self._make, self._text, self._limit = make, None, limit
+    def __init__(self, make, limit=None, exprs=None):
+        # exprs: the expressions ``make`` prints (``make(*exprs)``), kept so that an
+        # instance bound to a prototype (ltdmodel.modelling.instances) prints its own
+        self._make, self._text, self._limit, self.exprs = make, None, limit, exprs
 
     def __str__(self):
         if self._text is None:
-            self._text, self._make = str(self._make())[:self._limit], None
+            if self.exprs is None:
+                self._text, self._make = str(self._make())[:self._limit], None
+            else:  # make kept: it prints an instance's exprs too
+                self._text = str(self._make(*self.exprs))[:self._limit]
         return self._text
+
+    def like(self, exprs):
+        """This label's text for other expressions (an instance's: ``make(*exprs)``)."""
+        return LazyText(self._make, self._limit, exprs)
 
     def __format__(self, spec):
         return format(str(self), spec)
 
     def __repr__(self):
         return repr(str(self))
+
+
+def _shown(eq):
+    return eq
+
+
+def _shown_sides(lhs, rhs):
+    return f"{lhs} == {rhs}"
 
 
 @dataclass
@@ -353,14 +370,14 @@ class Component:
         if rhs is not None:
             lhs, rhs = ca.SX(eq), ca.SX(rhs)
             residual = lhs - rhs
-            text = label or LazyText(lambda: f"{lhs} == {rhs}", 120)
+            text = label or LazyText(_shown_sides, 120, (lhs, rhs))
         else:
             if isinstance(eq, bool) or not isinstance(eq, ca.SX):
                 raise ModelError(
                     f"{self._where()}: an equation must be a CasADi expression 'a == b', "
                     f"got {eq!r} (both sides constant?)"
                 )
-            text = label or LazyText(lambda: eq, 120)
+            text = label or LazyText(_shown, 120, (eq,))
             if eq.is_scalar() and eq.is_op(ca.OP_EQ):  # the usual case, without indexing
                 self._add_residual(eq.dep(0) - eq.dep(1), text)
                 return

@@ -110,6 +110,12 @@ def expression_template(fn):
     return instantiate
 
 
+def building_directly():
+    """Whether inside :func:`direct_building` (then no instance is bound to a prototype
+    either: ltdmodel.modelling.instances)."""
+    return _DIRECT[0]
+
+
 def templates_built():
     """How many expression templates are cached (for tests and benchmarks)."""
     return len(_TEMPLATES)
@@ -118,7 +124,9 @@ def templates_built():
 @contextmanager
 def direct_building():
     """Within it, every template helper runs its Python code on its arguments, as without
-    the decorator (what the templates are checked against: tests/modelling/test_templates.py)."""
+    the decorator, and every component is built by its constructor, none bound to a
+    prototype (what the templates and instances are checked against:
+    tests/modelling/test_templates.py, test_instances.py)."""
     before, _DIRECT[0] = _DIRECT[0], True
     try:
         yield
