@@ -143,8 +143,9 @@ from ltdmodel.components.vehicles.vehicle import Vehicle
 
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling.component import Component, declared_parameter, der, time
+from ltdmodel.modelling.instances import Prototypes
 from ltdmodel.modelling.smooth import smooth_abs, softplus
-from ltdmodel.modelling.templates import building_directly
+from ltdmodel.modelling.templates import static_key
 
 __all__ = ["ALIASES", "DEFAULTS", "STICK_DAMPING", "TOLERANCES", "Train", "VehicleSpec"]
 
@@ -235,7 +236,7 @@ class Train(Component):
         self.vehicles, self.couplings, self.brakes, self.locomotives = [], [], [], []
         self.loco_brakes, self.hand_brakes = [], []
         self._units = []  # (front gear data, rear gear data, model) of each coupling
-        self._prototypes = {}  # (front gear, rear gear, model) -> its first coupling
+        self._prototypes = Prototypes()  # vehicles and couplings built from equal arguments
         group_cmds = None
         independent = brake_params[2] if brake_params is not None else None
         for k, t in enumerate(self.types, start=1):
@@ -568,8 +569,11 @@ class Train(Component):
     def _vehicle(self, k, t, v0):
         """The rigid body ``veh{k}`` of vehicle k (1-based)."""
         res = t.resistance
-        veh = self.add(Vehicle(f"veh{k}", self.masses[k - 1], v0=v0,
-                               davis=(res.a, res.b, res.c), length=t.length))
+        args = (self.masses[k - 1], v0, (res.a, res.b, res.c), t.length)
+        veh = self.add(self._prototypes.build(
+            ("vehicle", static_key(args)) if static_key(args) is not None else None,
+            f"veh{k}", lambda: Vehicle(f"veh{k}", args[0], v0=v0, davis=args[2],
+                                       length=args[3])))
         self.vehicles.append(veh)
         return veh
 
@@ -640,18 +644,15 @@ class Train(Component):
         rear = catalogue.draft_gear(self.types[k].draft_gear)
         cls = gear_registry.coupling_model(self._gear, front, rear,
                                            f"Train '{self.name}': coupling {k}")
-        # every unit of a train between gears of the same types is built from the same
-        # arguments: the first is built, the others are bound to it
-        prototype = (None if building_directly()
-                     else self._prototypes.get((front.name, rear.name, cls.model)))
-        if prototype is None:
+        # every unit between gears of the same types is built from the same arguments
+        def make():
             kw = dict(gear_kw)
             if cls.type_parameters:
                 kw["friction"] = self._laws
-            c = self.add(Coupling(f"cpl{k}", front, rear, model=cls.model, **kw))
-            self._prototypes[front.name, rear.name, cls.model] = c
-        else:
-            c = self.add(coupling_like(prototype, f"cpl{k}"))
+            return Coupling(f"cpl{k}", front, rear, model=cls.model, **kw)
+
+        c = self.add(self._prototypes.build((front.name, rear.name, cls.model), f"cpl{k}",
+                                            make, bind=coupling_like))
         self.couplings.append(c)
         self._units.append((front, rear, cls.model))
         self.connect(self.vehicles[k - 1].rear, c.flange_b)

@@ -22,13 +22,14 @@ own.  Connection checks of its connectors (``check_connection``) are not copied:
 belong to the caller's wiring and are the caller's to set again.
 """
 
-import copy
+import keyword
 import re
 
 import casadi as ca
 
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling.component import (
+    _NAME,
     _PARAMETERS,
     _STATES,
     Component,
@@ -37,6 +38,7 @@ from ltdmodel.modelling.component import (
     Equation,
     LazyText,
 )
+from ltdmodel.modelling.templates import building_directly
 
 #: what a Component's own tables are (everything else in its __dict__ is the subclass's)
 _TABLES = ("name", "parent", "_parameters", "_variables", "_flanges", "_outputs",
@@ -79,6 +81,10 @@ class _Binding:
         on_own = ca.Function("prototype", own + free, exprs)
         self.function = ca.Function("instance", inputs, on_own.call(inputs))
         self.prefix = re.compile(r"(?<![\w.])" + re.escape(proto.name) + r"\.")
+        self.names = [_split_name(s, self.prefix) for s in own]
+        self.connector_symbols = {  # connector -> [(attribute, index of its symbol)]
+            fname: [(attr, self.index[v.element_hash()]) for attr, v in vars(fl).items()
+                    if isinstance(v, ca.SX)] for fname, fl in proto._flanges.items()}
         self.shape = _shape(proto)
 
 
@@ -108,13 +114,22 @@ def _collect_value(value, out):
             _collect_value(v, out)
 
 
-def _renamed(symbol, pattern, name):
-    """A fresh symbol named as ``symbol`` with the prototype's name replaced."""
-    new, n = pattern.subn(name + ".", symbol.name(), count=1)
-    if n != 1:
+def _split_name(symbol, pattern):
+    """``(head, tail)`` of a symbol's name around its component's name (``der(`` and
+    ``F)`` of ``der(cpl1.F)``)."""
+    m = pattern.search(symbol.name())
+    if m is None:
         raise ModelError(f"instance_of: symbol '{symbol.name()}' does not carry its "
                          "component's name")
-    return ca.SX.sym(new)
+    return symbol.name()[:m.start()], symbol.name()[m.end():]
+
+
+def _copied(obj, **changes):
+    """A shallow copy of a declaration (Parameter, Variable) with ``changes``."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    new.__dict__.update(changes)
+    return new
 
 
 def instance_of(proto, name):
@@ -123,41 +138,39 @@ def instance_of(proto, name):
     if proto._children or proto._connections:
         raise ModelError(f"instance_of: {proto._where()} has children or connections of "
                          "its own; only a leaf component can be a prototype")
-    Component.__init__(object.__new__(type(proto)), name)  # the name's check
+    if not _NAME.match(name) or keyword.iskeyword(name):
+        Component.__init__(object.__new__(type(proto)), name)  # its error
     b = proto.__dict__.get("_binding")
     if b is None or b.shape != _shape(proto):
         b = proto.__dict__["_binding"] = _Binding(proto)
     new = object.__new__(type(proto))
     new.__dict__.update(name=name, parent=None, _children={}, _connections=[],
                         _names=set(proto._names))
-    fresh = [_renamed(s, b.prefix, name) for s in b.own]
+    dot = name + "."
+    fresh = [ca.SX.sym(head + dot + tail) for head, tail in b.names]
     values = iter(b.function.call(fresh + b.free))
     k = iter(fresh)
-    new._parameters = {}
+    new._parameters = parameters = {}
     for pname, p in proto._parameters.items():
-        q = copy.copy(p)
-        q.symbol, q.owner = next(k), new
-        new._parameters[pname] = q
+        q = parameters[pname] = _copied(p, symbol=next(k), owner=new)
         _PARAMETERS[q.symbol.element_hash()] = q
-    new._variables = {}
+    new._variables = variables = {}
     for vname, v in proto._variables.items():
-        w = copy.copy(v)
-        w.symbol, w.owner = next(k), new
-        if v.derivative is not None:
-            w.derivative = next(k)
+        if v.derivative is None:
+            variables[vname] = _copied(v, symbol=next(k), owner=new)
+        else:
+            w = variables[vname] = _copied(v, symbol=next(k), owner=new, derivative=next(k))
             _STATES[w.symbol.element_hash()] = w
-        new._variables[vname] = w
-    new._equations = []
+    new._equations = equations = []
     for e in proto._equations:
         residual = next(values)
         label = e.label
         if isinstance(label, LazyText):
             if label.exprs is not None:
-                shown = tuple(next(values) for _ in label.exprs)
-                label = label.like(shown)
+                label = label.like(tuple(next(values) for _ in label.exprs))
             else:
-                label = LazyText(lambda t=label: b.prefix.sub(name + ".", str(t)))
-        new._equations.append(Equation(residual, label, new))
+                label = LazyText(lambda t=label: b.prefix.sub(dot, str(t)))
+        equations.append(Equation(residual, label, new))
     new._outputs = {oname: (next(values), unit, description)
                     for oname, (_, unit, description) in proto._outputs.items()}
     new._constraints = [Constraint(next(values), next(values), c.strict, c.text, c.reason,
@@ -165,12 +178,12 @@ def instance_of(proto, name):
     mapped = {}  # id(prototype's connector) -> the instance's
     new._flanges = {}
     for fname, fl in proto._flanges.items():
-        g = copy.copy(fl)
+        g = object.__new__(type(fl))
+        g.__dict__.update(fl.__dict__)
         g.owner = new
         g.__dict__.pop("check_connection", None)
-        for attr, value in vars(fl).items():
-            if isinstance(value, ca.SX):
-                setattr(g, attr, _symbol_of(value, b, fresh))
+        for attr, i in b.connector_symbols[fname]:
+            g.__dict__[attr] = fresh[i]
         new._flanges[fname] = g
         mapped[id(fl)] = g
     for key, value in proto.__dict__.items():
@@ -179,12 +192,24 @@ def instance_of(proto, name):
     return new
 
 
-def _symbol_of(symbol, b, fresh):
-    """The instance's symbol of one of the prototype's own symbols."""
-    i = b.index.get(symbol.element_hash()) if symbol.is_symbolic() else None
-    if i is None:
-        raise ModelError("instance_of: a connector variable is not its owner's symbol")
-    return fresh[i]
+class Prototypes:
+    """The components of one build bound to prototypes: :meth:`build` builds the first
+    component of a key and binds the others to it (the caller's key says "built from the
+    same arguments"; None: always built)."""
+
+    def __init__(self):
+        self._first = {}
+
+    def build(self, key, name, make, bind=instance_of):
+        """``make()`` for the first ``key`` (or a None key, or inside
+        ``direct_building()``), else ``bind(prototype, name)``."""
+        if key is None or building_directly():
+            return make()
+        proto = self._first.get(key)
+        if proto is None:
+            proto = self._first[key] = make()
+            return proto
+        return bind(proto, name)
 
 
 def _rebound(value, values, mapped):
