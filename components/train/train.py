@@ -583,19 +583,25 @@ class Train(Component):
         if not (t.air_brake_modelled and t.brake is not None):
             return []
         x = self.offsets[k - 1]
+        # the brakes of one brake type differ only in what they read of the pipe at x
         if self.pneumatic is not None:
             b = self.pneumatic.add_wagon_brake(k, t.brake)
         elif commands_b is not None:
-            b = self.add(ControlValve(
-                f"brk{k}", pipe=self.pipe.pressure(x),
-                mode_emergency=self.pipe.emergency_mode(x),
-                mode_release=self.pipe.release_mode(x), brake=t.brake,
-                **_shared(ControlValve, self.P)))
+            b = self.add(self._prototypes.build(
+                ("control valve", id(t.brake)), f"brk{k}",
+                lambda pipe, emergency, release: ControlValve(
+                    f"brk{k}", pipe=pipe, mode_emergency=emergency, mode_release=release,
+                    brake=t.brake, **_shared(ControlValve, self.P)),
+                arguments=(self.pipe.pressure(x), self.pipe.emergency_mode(x),
+                           self.pipe.release_mode(x))))
         else:
-            b = self.add(BrakeCylinder(
-                f"brk{k}", reduction=self.pipe.local_reduction(x), brake=t.brake,
-                table=(self.brake_data.cylinder_reduction, self.brake_data.cylinder_pressure),
-                **_shared(BrakeCylinder, self.P)))
+            b = self.add(self._prototypes.build(
+                ("brake cylinder", id(t.brake)), f"brk{k}",
+                lambda reduction: BrakeCylinder(
+                    f"brk{k}", reduction=reduction, brake=t.brake, table=(
+                        self.brake_data.cylinder_reduction, self.brake_data.cylinder_pressure),
+                    **_shared(BrakeCylinder, self.P)),
+                arguments=(self.pipe.local_reduction(x),)))
         self.brakes.append(b)
         return [b.flange]
 

@@ -45,11 +45,15 @@ _TABLES = ("name", "parent", "_parameters", "_variables", "_flanges", "_outputs"
            "_children", "_equations", "_constraints", "_connections", "_names")
 
 
+#: this module's own attributes of a prototype
+_OWN = ("_binding", "_placeholders")
+
+
 class _Binding:
     """The prototype's symbols, the free symbols its expressions read from outside (the
     time, shared parameters), and the Function from both to its expressions."""
 
-    def __init__(self, proto):
+    def __init__(self, proto, arguments=()):
         own = []
         for p in proto._parameters.values():
             own.append(p.symbol)
@@ -70,15 +74,16 @@ class _Binding:
         attributes = []
         _collect(proto.__dict__, attributes)
         exprs += attributes
-        own_set = set(self.index)
+        own_set = set(self.index) | {a.element_hash() for a in arguments}
         free = [s for s in ca.symvar(ca.veccat(*exprs)) if s.element_hash() not in own_set]
         self.free = free
+        self.n_arguments = len(arguments)
         # on placeholders: a call re-creates an operation only where an input differs
         # from the function's own symbol, so a function of the prototype's symbols would
         # hand every instance the prototype's nodes of what reads only free symbols
         # (``gap / 2`` of a shared gap), a graph its constructor would not build
-        inputs = [ca.SX.sym(f"in{i}") for i in range(len(own) + len(free))]
-        on_own = ca.Function("prototype", own + free, exprs)
+        inputs = [ca.SX.sym(f"in{i}") for i in range(len(own) + len(arguments) + len(free))]
+        on_own = ca.Function("prototype", own + list(arguments) + free, exprs)
         self.function = ca.Function("instance", inputs, on_own.call(inputs))
         self.prefix = re.compile(r"(?<![\w.])" + re.escape(proto.name) + r"\.")
         self.names = [_split_name(s, self.prefix) for s in own]
@@ -92,7 +97,7 @@ def _shape(proto):
     """What a binding was built from (a prototype changed since gets a new one)."""
     return (len(proto._parameters), len(proto._variables), len(proto._equations),
             len(proto._outputs), len(proto._constraints),
-            tuple(k for k in proto.__dict__ if k not in _TABLES and k != "_binding"))
+            tuple(k for k in proto.__dict__ if k not in _TABLES and k not in _OWN))
 
 
 def _collect(d, out):
@@ -132,9 +137,11 @@ def _copied(obj, **changes):
     return new
 
 
-def instance_of(proto, name):
+def instance_of(proto, name, arguments=()):
     """A component of ``proto``'s class named ``name``, with ``proto``'s declarations
-    bound to fresh symbols (module docstring); not yet added to a parent."""
+    bound to fresh symbols (module docstring); not yet added to a parent.  ``arguments``:
+    for a prototype built on placeholder symbols of its constructor's SX arguments
+    (:meth:`Prototypes.build`), the instance's own (scalars)."""
     if proto._children or proto._connections:
         raise ModelError(f"instance_of: {proto._where()} has children or connections of "
                          "its own; only a leaf component can be a prototype")
@@ -142,13 +149,19 @@ def instance_of(proto, name):
         Component.__init__(object.__new__(type(proto)), name)  # its error
     b = proto.__dict__.get("_binding")
     if b is None or b.shape != _shape(proto):
+        if proto.__dict__.get("_placeholders"):
+            raise ModelError(f"instance_of: {proto._where()}, a prototype on placeholders, "
+                             "was changed after it was bound")
         b = proto.__dict__["_binding"] = _Binding(proto)
+    if len(arguments) != b.n_arguments:
+        raise ModelError(f"instance_of: {proto._where()} takes {b.n_arguments} arguments, "
+                         f"got {len(arguments)}")
     new = object.__new__(type(proto))
     new.__dict__.update(name=name, parent=None, _children={}, _connections=[],
                         _names=set(proto._names))
     dot = name + "."
     fresh = [ca.SX.sym(head + dot + tail) for head, tail in b.names]
-    values = iter(b.function.call(fresh + b.free))
+    values = iter(b.function.call(fresh + list(arguments) + b.free))
     k = iter(fresh)
     new._parameters = parameters = {}
     for pname, p in proto._parameters.items():
@@ -187,7 +200,7 @@ def instance_of(proto, name):
         new._flanges[fname] = g
         mapped[id(fl)] = g
     for key, value in proto.__dict__.items():
-        if key not in _TABLES and key != "_binding":
+        if key not in _TABLES and key not in _OWN:
             new.__dict__[key] = _rebound(value, values, mapped)
     return new
 
@@ -200,16 +213,31 @@ class Prototypes:
     def __init__(self):
         self._first = {}
 
-    def build(self, key, name, make, bind=instance_of):
+    def build(self, key, name, make, bind=instance_of, arguments=()):
         """``make()`` for the first ``key`` (or a None key, or inside
-        ``direct_building()``), else ``bind(prototype, name)``."""
-        if key is None or building_directly():
-            return make()
+        ``direct_building()``), else ``bind(prototype, name)``.
+
+        With ``arguments`` (SX scalars that differ between the instances, such as each
+        brake's local pipe reduction: the key holds the rest), ``make`` takes them as
+        positional arguments; the prototype is then built once on placeholder symbols,
+        kept out of the model, and every component of the key is bound to it with its
+        own ``arguments``."""
+        if key is None or building_directly() or not all(
+                isinstance(a, ca.SX) and a.is_scalar() and not a.is_constant()
+                for a in arguments):  # a constant argument is built as its constructor would
+            return make(*arguments)
         proto = self._first.get(key)
+        if not arguments:
+            if proto is None:
+                proto = self._first[key] = make()
+                return proto
+            return bind(proto, name)
         if proto is None:
-            proto = self._first[key] = make()
-            return proto
-        return bind(proto, name)
+            placeholders = [ca.SX.sym(f"argument{i}") for i in range(len(arguments))]
+            proto = self._first[key] = make(*placeholders)
+            proto.__dict__["_binding"] = _Binding(proto, placeholders)
+            proto.__dict__["_placeholders"] = placeholders  # alive as long as it is
+        return instance_of(proto, name, arguments)
 
 
 def _rebound(value, values, mapped):
