@@ -142,6 +142,7 @@ from ltdmodel.components.vehicles.track import Track, TrackForce
 from ltdmodel.components.vehicles.vehicle import Vehicle
 
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.collection import built_without_collection
 from ltdmodel.modelling.component import Component, declared_parameter, der, time
 from ltdmodel.modelling.instances import Prototypes
 from ltdmodel.modelling.smooth import smooth_abs, softplus
@@ -199,6 +200,7 @@ class Train(Component):
     components.vehicles.replay.HeadServo); its first speed is then ``v0`` and, for a
     position record, its first position ``s0``."""
 
+    @built_without_collection  # nothing it builds is garbage (ltdmodel.modelling.collection)
     def __init__(self, name, vehicles, *, gear="wedge", v0=0.0, track=None, catalogue=None,
                  params=None, efforts=(), schedule=(), s0=0.0, gear_options=None,
                  start="slack", individual=(), brake_commands=None, loco_brake=False,
