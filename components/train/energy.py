@@ -22,6 +22,8 @@ import casadi as ca
 import numpy as np
 from ltdmodel.components.train.outputs import series
 
+from ltdmodel.modelling.templates import expression_template
+
 #: energy_MJ key -> output name
 ENERGY_OUTPUTS = {
     "traction": "power_traction",
@@ -37,6 +39,42 @@ def _power_in(flange):
     return -flange.f * flange.v
 
 
+#: terms per call of the sums' templates (a sum over a train is a chain of such calls)
+CHUNK = 32
+
+
+@expression_template
+def power_sum(acc, *fv):
+    """``acc`` plus each ``-f v`` of ``fv`` = f1, v1, f2, v2, ... in turn (as
+    :func:`_power_in` and ``+``: the same operations, once per chunk in Python)."""
+    for f, v in zip(fv[0::2], fv[1::2]):
+        acc = acc + -f * v
+    return acc
+
+
+@expression_template
+def resistance_sum(acc, *Rv):
+    """``acc`` minus each ``R v`` of ``Rv`` = R1, v1, ... in turn."""
+    for R, v in zip(Rv[0::2], Rv[1::2]):
+        acc = acc - R * v
+    return acc
+
+
+@expression_template
+def kinetic_sum(acc, *mv):
+    """``acc`` plus each ``0.5 m v v`` of ``mv`` = m1, v1, ... in turn."""
+    for m, v in zip(mv[0::2], mv[1::2]):
+        acc = acc + 0.5 * m * v * v
+    return acc
+
+
+def _chained(law, acc, pairs):
+    """``law`` over ``pairs`` (of SX scalars) CHUNK at a time, from ``acc``."""
+    for i in range(0, len(pairs), CHUNK):
+        acc = law(acc, *(x for pair in pairs[i:i + CHUNK] for x in pair))
+    return acc
+
+
 def declare_energy_outputs(train):
     """Declare the power outputs and ``kinetic_energy`` on a Train (see the module)."""
     zero = ca.SX(0)
@@ -45,21 +83,15 @@ def declare_energy_outputs(train):
         P = _power_in(loco.flange)
         trac = trac + ca.fmax(P, 0)
         dyn = dyn + ca.fmin(P, 0)
-    air = zero
-    for b in (list(train.brakes) + list(getattr(train, "loco_brakes", []))
-              + list(getattr(train, "hand_brakes", []))):
-        air = air + _power_in(b.flange)
-    res = zero
-    for veh in train.vehicles:
-        res = res - veh._outputs["resistance"][0] * veh.v
-    for tf in train.track_forces:
-        res = res + _power_in(tf.flange)
-    gears = zero
-    for c in train.couplings:
-        gears = gears + _power_in(c.flange_a) + _power_in(c.flange_b)
-    ke = zero
-    for veh in train.vehicles:
-        ke = ke + 0.5 * veh.mass * veh.v * veh.v
+    braking = (list(train.brakes) + list(getattr(train, "loco_brakes", []))
+               + list(getattr(train, "hand_brakes", [])))
+    air = _chained(power_sum, zero, [(b.flange.f, b.flange.v) for b in braking])
+    res = _chained(resistance_sum, zero,
+                   [(veh._outputs["resistance"][0], veh.v) for veh in train.vehicles])
+    res = _chained(power_sum, res, [(tf.flange.f, tf.flange.v) for tf in train.track_forces])
+    gears = _chained(power_sum, zero, [(fl.f, fl.v) for c in train.couplings
+                                        for fl in (c.flange_a, c.flange_b)])
+    ke = _chained(kinetic_sum, zero, [(veh.mass, veh.v) for veh in train.vehicles])
     train.output("power_traction", trac, "W", "traction power at the rail (into the train)")
     train.output("power_dynamic_brake", dyn, "W", "dynamic-brake power (negative: taken out)")
     train.output("power_air_brake", air, "W", "air-brake (shoe friction) power (negative)")

@@ -58,6 +58,23 @@ def value_of(x):
     return p.value if p is not None else float(x)
 
 
+def check_name(name, kind):
+    """Raise the ModelError of a component named ``name`` of class name ``kind`` unless
+    ``name`` is a Python identifier (what :class:`Component` requires)."""
+    if not isinstance(name, str) or not _NAME.match(name) or keyword.iskeyword(name):
+        raise ModelError(
+            f"{kind}: name {name!r} is not a valid identifier "
+            "(letters, digits and '_', not starting with a digit)"
+        )
+
+
+def register(declaration):
+    """Index a Parameter or a state's Variable by its symbol, as its declaration does
+    (for der() and shared parameters; ltdmodel.modelling.instances declares by copy)."""
+    table = _PARAMETERS if isinstance(declaration, Parameter) else _STATES
+    table[declaration.symbol.element_hash()] = declaration
+
+
 def der(x):
     """The time derivative of a state declared with :meth:`Component.state`."""
     if isinstance(x, ca.SX) and x.is_scalar() and x.is_symbolic():
@@ -268,11 +285,7 @@ class Component:
     """
 
     def __init__(self, name):
-        if not isinstance(name, str) or not _NAME.match(name) or keyword.iskeyword(name):
-            raise ModelError(
-                f"{type(self).__name__}: name {name!r} is not a valid identifier "
-                "(letters, digits and '_', not starting with a digit)"
-            )
+        check_name(name, type(self).__name__)
         self.name = name
         self.parent = None
         self._parameters = {}

@@ -22,21 +22,18 @@ own.  Connection checks of its connectors (``check_connection``) are not copied:
 belong to the caller's wiring and are the caller's to set again.
 """
 
-import keyword
 import re
 
 import casadi as ca
 
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling.component import (
-    _NAME,
-    _PARAMETERS,
-    _STATES,
-    Component,
     Connector,
     Constraint,
     Equation,
     LazyText,
+    check_name,
+    register,
 )
 from ltdmodel.modelling.templates import building_directly
 
@@ -145,8 +142,7 @@ def instance_of(proto, name, arguments=()):
     if proto._children or proto._connections:
         raise ModelError(f"instance_of: {proto._where()} has children or connections of "
                          "its own; only a leaf component can be a prototype")
-    if not _NAME.match(name) or keyword.iskeyword(name):
-        Component.__init__(object.__new__(type(proto)), name)  # its error
+    check_name(name, type(proto).__name__)
     b = proto.__dict__.get("_binding")
     if b is None or b.shape != _shape(proto):
         if proto.__dict__.get("_placeholders"):
@@ -166,14 +162,14 @@ def instance_of(proto, name, arguments=()):
     new._parameters = parameters = {}
     for pname, p in proto._parameters.items():
         q = parameters[pname] = _copied(p, symbol=next(k), owner=new)
-        _PARAMETERS[q.symbol.element_hash()] = q
+        register(q)
     new._variables = variables = {}
     for vname, v in proto._variables.items():
         if v.derivative is None:
             variables[vname] = _copied(v, symbol=next(k), owner=new)
         else:
             w = variables[vname] = _copied(v, symbol=next(k), owner=new, derivative=next(k))
-            _STATES[w.symbol.element_hash()] = w
+            register(w)
     new._equations = equations = []
     for e in proto._equations:
         residual = next(values)
