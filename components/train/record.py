@@ -21,6 +21,7 @@ import ltdmodel.components
 import ltdmodel as ltd
 from ltdmodel.codegen import library, model_cache
 from ltdmodel.config import codegen_enabled, model_cache_enabled
+from ltdmodel.modelling.collection import collection_paused
 
 #: a named part of the train (a brake, a coupling): its name in the model
 Part = namedtuple("Part", "name")
@@ -81,11 +82,12 @@ def built(inputs, build, packages=()):
         if hit is not None:
             model, record = hit
             return record, model, time.perf_counter() - tb
-    train = build()
-    model = ltd.compile(train)
-    record = TrainRecord.of(train)
-    if use:
-        f, _ = library.grouped_dae_function(model)
-        if f is not None:  # only a model whose library is on disk is kept
-            model_cache.save(k, model, record)
+    with collection_paused():  # nothing a build makes is garbage (a fifth of it at 848)
+        train = build()
+        model = ltd.compile(train)
+        record = TrainRecord.of(train)
+        if use:
+            f, _ = library.grouped_dae_function(model)
+            if f is not None:  # only a model whose library is on disk is kept
+                model_cache.save(k, model, record)
     return record, model, time.perf_counter() - tb

@@ -1,4 +1,5 @@
-"""The cyclic garbage collector paused while a large model is built.
+"""The cyclic garbage collector paused while a large model is built (a Train, and the
+whole build of `ltd run`: components.train.record.built).
 
 Building a train allocates hundreds of thousands of small Python objects (an SX wrapper
 per CasADi call, a declaration per parameter or variable) and frees almost none, so
