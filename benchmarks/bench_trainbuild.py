@@ -6,7 +6,9 @@ archive``) and this tree alternately, ``--repeat`` times, the fastest kept.
     PYTHONPATH=. python benchmarks/bench_trainbuild.py [--cases 212-wedge 212-lookup
         848-wedge] [--repeat 3] [--base fbe6c5f] [--out benchmarks/results/trainbuild7]
 
-Phases, as bench_build.py clocks them: ``train`` (build_train), ``passes`` (flatten to
+Each run also hashes its model's serialised flat residual and observables (outside the
+clocks): the same digest before and after is the same model, byte for byte.  Phases, as
+bench_build.py clocks them: ``train`` (build_train), ``passes`` (flatten to
 assemble), ``key`` (library.grouped_key) and ``grouping`` (the grouped DAE, after the
 key: the new key runs the grouping pass itself, so compare ``key + grouping``); wall
 and CPU seconds of each, and the load average at each run's start.  The kernels'
@@ -15,6 +17,7 @@ gcc probe.  Writes OUT.txt and OUT.json.  Not a test.
 """
 
 import argparse
+import hashlib
 import json
 import os
 import subprocess
@@ -54,7 +57,10 @@ def one(case):
         clock("passes", lambda run=run: run(c))
     key = clock("key", lambda: library.grouped_key(c.model))
     clock("grouping", lambda: c.model.grouped)
-    return {"wall": wall, "cpu": cpu, "key": key, "states": c.model.nx}
+    m = c.model  # the same model before and after: its serialisations (not clocked)
+    model = hashlib.sha256(m.residual_function().serialize().encode()
+                           + m.observable_function().serialize().encode()).hexdigest()[:16]
+    return {"wall": wall, "cpu": cpu, "key": key, "model": model, "states": m.nx}
 
 
 def run_one(tree, case, cache):
@@ -71,6 +77,19 @@ def base_tree(commit, folder):
     with tarfile.open(archive) as tar:
         tar.extractall(Path(folder) / "base", filter="data")
     return Path(folder) / "base"
+
+
+def table(results):
+    """The markdown table of docs/architecture.md ("Instances") from the results."""
+    rows = ["| case | train before (s CPU) | after | key + grouping before | after | "
+            "same model | load |", "|---|---|---|---|---|---|---|"]
+    for case, r in results["summary"].items():
+        b, a = r["best"]["before"]["cpu"], r["best"]["after"]["cpu"]
+        rows.append(f"| {case} | {b['train']:.2f} | {a['train']:.2f} | "
+                    f"{b['key'] + b['grouping']:.2f} | {a['key'] + a['grouping']:.2f} | "
+                    f"{'yes' if r['same_model'] else 'NO'} | "
+                    f"{min(r['loads']):.1f}-{max(r['loads']):.1f} |")
+    return "\n".join(rows)
 
 
 def main(argv=None):
@@ -122,16 +141,20 @@ def main(argv=None):
                 f"{b['cpu'][p]:13.3f} {b['wall'][p]:6.3f}" for p in PHASES)
                 + f" {kg:17.3f} {min(loads):4.2f}-{max(loads):4.2f}")
         keys = {label: {r["key"] for r in rs} for label, rs in runs.items()}
+        models = {label: {r["model"] for r in rs} for label, rs in runs.items()}
         summary[case] = {
             "train_cpu_ratio": best["after"]["cpu"]["train"] / best["before"]["cpu"]["train"],
             "key_grouping_cpu_ratio": (best["after"]["cpu"]["key"]
                                        + best["after"]["cpu"]["grouping"])
             / (best["before"]["cpu"]["key"] + best["before"]["cpu"]["grouping"]),
-            "best": best, "keys": {k: sorted(v) for k, v in keys.items()}}
+            "best": best, "keys": {k: sorted(v) for k, v in keys.items()},
+            "loads": [r["load"][0] for rs in runs.values() for r in rs],
+            "same_model": models["before"] == models["after"] and len(models["after"]) == 1}
         lines.append(f"{'':11s} after/before: train x{summary[case]['train_cpu_ratio']:.2f}"
                      f", key + grouping x{summary[case]['key_grouping_cpu_ratio']:.2f} "
                      "(CPU)")
     results["summary"] = summary
+    lines += ["", table(results)]
     print("\n".join(lines))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")

@@ -1,7 +1,7 @@
 """The whole-model cache: a build's result kept on disk and loaded instead of rebuilt.
 
 A run of a train builds the train's expressions in Python, runs the compile passes, and
-finds its compiled library by a key that serialises the flat residual: about 2.4 s at 212
+finds its compiled library by a key of the grouped DAE: about 2.4 s at 212
 vehicles on a quiet machine, almost all of it per instance (docs/architecture.md, "The build
 by phase").  This cache keeps what the run needs of that build, keyed by everything the
 build depends on, and on the next run loads it instead:

@@ -91,10 +91,12 @@ class _Binding:
 
 
 def _shape(proto):
-    """What a binding was built from (a prototype changed since gets a new one)."""
+    """What a binding was built from, cheaply (a prototype given a declaration or an
+    attribute since gets a new binding)."""
     return (len(proto._parameters), len(proto._variables), len(proto._equations),
-            len(proto._outputs), len(proto._constraints),
-            tuple(k for k in proto.__dict__ if k not in _TABLES and k not in _OWN))
+            len(proto._outputs), len(proto._constraints), len(proto._flanges),
+            len(proto.__dict__) - ("_binding" in proto.__dict__)
+            - ("_placeholders" in proto.__dict__))
 
 
 def _collect(d, out):

@@ -326,3 +326,15 @@ def test_the_848_vehicle_state_order_runs_quoted_are_the_committed_ones():
         us = 1e6 * r["integration_s"] / r["steps"]
         assert f"{r['steps']:,} steps at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc \
             or f"{r['steps']:,} at {us:,.0f} us ({r['peak_kN']:,.1f} kN)" in doc, r
+
+
+def test_the_instances_table_is_that_of_bench_trainbuild_json():
+    """docs/architecture.md "Instances" quotes the committed run of
+    benchmarks/bench_trainbuild.py, whose builds made the same model before and after
+    (the serialised flat residual and observables of every run)."""
+    import benchmarks.bench_trainbuild as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    assert all(r["same_model"] for r in results["summary"].values())
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    assert bench.table(results) in doc
