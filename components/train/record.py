@@ -82,7 +82,7 @@ def built(inputs, build, packages=()):
         if hit is not None:
             model, record = hit
             return record, model, time.perf_counter() - tb
-    with collection_paused():  # nothing a build makes is garbage (a fifth of it at 848)
+    with collection_paused():  # nothing a build makes is garbage (modelling.collection)
         train = build()
         model = ltd.compile(train)
         record = TrainRecord.of(train)

@@ -238,7 +238,7 @@ class Train(Component):
         self.vehicles, self.couplings, self.brakes, self.locomotives = [], [], [], []
         self.loco_brakes, self.hand_brakes = [], []
         self._units = []  # (front gear data, rear gear data, model) of each coupling
-        self._prototypes = Prototypes()  # vehicles and couplings built from equal arguments
+        self._prototypes = Prototypes()  # vehicles, brakes, couplings of equal arguments
         group_cmds = None
         independent = brake_params[2] if brake_params is not None else None
         for k, t in enumerate(self.types, start=1):
@@ -572,10 +572,10 @@ class Train(Component):
         """The rigid body ``veh{k}`` of vehicle k (1-based)."""
         res = t.resistance
         args = (self.masses[k - 1], v0, (res.a, res.b, res.c), t.length)
+        key = static_key(args)  # None for a shared mass symbol: then built, not bound
         veh = self.add(self._prototypes.build(
-            ("vehicle", static_key(args)) if static_key(args) is not None else None,
-            f"veh{k}", lambda: Vehicle(f"veh{k}", args[0], v0=v0, davis=args[2],
-                                       length=args[3])))
+            None if key is None else ("vehicle", key), f"veh{k}",
+            lambda: Vehicle(f"veh{k}", args[0], v0=v0, davis=args[2], length=args[3])))
         self.vehicles.append(veh)
         return veh
 
