@@ -58,6 +58,23 @@ def value_of(x):
     return p.value if p is not None else float(x)
 
 
+def check_name(name, kind):
+    """Raise the ModelError of a component named ``name`` of class name ``kind`` unless
+    ``name`` is a Python identifier (what :class:`Component` requires)."""
+    if not isinstance(name, str) or not _NAME.match(name) or keyword.iskeyword(name):
+        raise ModelError(
+            f"{kind}: name {name!r} is not a valid identifier "
+            "(letters, digits and '_', not starting with a digit)"
+        )
+
+
+def register(declaration):
+    """Index a Parameter or a state's Variable by its symbol, as its declaration does
+    (for der() and shared parameters; ltdmodel.modelling.instances declares by copy)."""
+    table = _PARAMETERS if isinstance(declaration, Parameter) else _STATES
+    table[declaration.symbol.element_hash()] = declaration
+
+
 def der(x):
     """The time derivative of a state declared with :meth:`Component.state`."""
     if isinstance(x, ca.SX) and x.is_scalar() and x.is_symbolic():
@@ -166,21 +183,38 @@ class LazyText:
     printing an expression costs about as much as building it, and labels are read only
     by error messages."""
 
-    __slots__ = ("_make", "_text", "_limit")
+    __slots__ = ("_make", "_text", "_limit", "exprs")
 
-    def __init__(self, make, limit=None):
-        self._make, self._text, self._limit = make, None, limit
+    def __init__(self, make, limit=None, exprs=None):
+        # exprs: the expressions ``make`` prints (``make(*exprs)``), kept so that an
+        # instance bound to a prototype (ltdmodel.modelling.instances) prints its own
+        self._make, self._text, self._limit, self.exprs = make, None, limit, exprs
 
     def __str__(self):
         if self._text is None:
-            self._text, self._make = str(self._make())[:self._limit], None
+            if self.exprs is None:
+                self._text, self._make = str(self._make())[:self._limit], None
+            else:  # make kept: it prints an instance's exprs too
+                self._text = str(self._make(*self.exprs))[:self._limit]
         return self._text
+
+    def like(self, exprs):
+        """This label's text for other expressions (an instance's: ``make(*exprs)``)."""
+        return LazyText(self._make, self._limit, exprs)
 
     def __format__(self, spec):
         return format(str(self), spec)
 
     def __repr__(self):
         return repr(str(self))
+
+
+def _shown(eq):
+    return eq
+
+
+def _shown_sides(lhs, rhs):
+    return f"{lhs} == {rhs}"
 
 
 @dataclass
@@ -257,11 +291,7 @@ class Component:
     solver_defaults = types.MappingProxyType({})
 
     def __init__(self, name):
-        if not isinstance(name, str) or not _NAME.match(name) or keyword.iskeyword(name):
-            raise ModelError(
-                f"{type(self).__name__}: name {name!r} is not a valid identifier "
-                "(letters, digits and '_', not starting with a digit)"
-            )
+        check_name(name, type(self).__name__)
         self.name = name
         self.parent = None
         self._parameters = {}
@@ -359,14 +389,14 @@ class Component:
         if rhs is not None:
             lhs, rhs = ca.SX(eq), ca.SX(rhs)
             residual = lhs - rhs
-            text = label or LazyText(lambda: f"{lhs} == {rhs}", 120)
+            text = label or LazyText(_shown_sides, 120, (lhs, rhs))
         else:
             if isinstance(eq, bool) or not isinstance(eq, ca.SX):
                 raise ModelError(
                     f"{self._where()}: an equation must be a CasADi expression 'a == b', "
                     f"got {eq!r} (both sides constant?)"
                 )
-            text = label or LazyText(lambda: eq, 120)
+            text = label or LazyText(_shown, 120, (eq,))
             if eq.is_scalar() and eq.is_op(ca.OP_EQ):  # the usual case, without indexing
                 self._add_residual(eq.dep(0) - eq.dep(1), text)
                 return

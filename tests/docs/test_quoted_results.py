@@ -406,3 +406,15 @@ def test_the_pneumatic_default_samples_table_is_the_committed_runs():
     assert f"distances up to {round(100 * max(distance))} % apart" in text
     assert rows[("freight_30", "pneumatic")]["peak_memory_MB"] > 300
     assert rows[("shuohuang_1p1_drive", "pneumatic")]["peak_memory_MB"] > 2 * 1500
+
+
+def test_the_instances_table_is_that_of_bench_trainbuild_json():
+    """docs/architecture.md "Instances" quotes the committed run of
+    benchmarks/bench_trainbuild.py, whose builds made the same model before and after
+    (the serialised flat residual and observables of every run)."""
+    import benchmarks.bench_trainbuild as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    assert all(r["same_model"] for r in results["summary"].values())
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    assert bench.table(results) in doc
