@@ -96,16 +96,16 @@ class HeadOffsetTrackForce(Component):
 
 def dp_model(*, route=True, own_position=True, explicit_body_force=True):
     """The DP consist compiled with the chosen formulation of its track forces."""
-    saved = train_module.TrackForce, definitions.definition_candidates
+    saved = train_module.TrackForce, definitions._sum_candidates
     try:
         if not own_position:
             train_module.TrackForce = HeadOffsetTrackForce
         if not explicit_body_force:  # a sum of three flange forces left implicit
-            definitions.definition_candidates = definitions._two_term_candidates
+            definitions._sum_candidates = lambda r, var_of: ()
         kw = {} if route else {"track": Track()}
         return ltd.compile(Train.from_toml(CONSIST, **kw))
     finally:
-        train_module.TrackForce, definitions.definition_candidates = saved
+        train_module.TrackForce, definitions._sum_candidates = saved
 
 
 VARIANTS = {

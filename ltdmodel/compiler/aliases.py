@@ -63,6 +63,13 @@ class Variables:
     def n(self):
         return len(self.syms)
 
+    @property
+    def vector(self):
+        """Every variable's symbol as one SX column (built once)."""
+        if "_vector" not in self.__dict__:
+            self._vector = ca.vertcat(*self.syms) if self.syms else ca.SX(0, 1)
+        return self._vector
+
     def of(self, e):
         """The variable index of the symbol ``e``, or None."""
         if e.is_symbolic():

@@ -48,10 +48,16 @@ def grouped_builder(flat, var, al, dfn, st, order):
 
 def _check_declared(root, known, equations, outputs):
     """A StructureError naming the first symbol of the equations (then of the outputs)
-    that is not in ``known``: one walk of both graphs when every symbol is known."""
+    that is not in ``known``: one sort of both graphs when every symbol is known (a
+    Function with ``known`` as its input has no free symbol; a symvar would also make a
+    Python object of every symbol); ``known`` repeating a symbol is searched as below."""
+    try:
+        if not ca.Function("declared", [known], [equations, outputs],
+                           {"allow_free": True}).has_free():
+            return
+    except RuntimeError:  # not an input CasADi takes (a symbol twice): search by symbol
+        pass
     known_ids = {s.element_hash() for s in ca.vertsplit(known)}
-    if all(s.element_hash() in known_ids for s in ca.symvar(ca.vertcat(equations, outputs))):
-        return
     for what, expr in (("equations", equations), ("outputs", outputs)):
         for s in ca.symvar(expr):
             if s.element_hash() not in known_ids:
@@ -71,7 +77,7 @@ def assemble(flat, var, al, dfn, st):
     nS, nA = var.nS, var.nA
     allnames, allsyms = var.names, var.syms
     resolved = dfn.resolved
-    V = ca.vertcat(*allsyms)
+    V = var.vector
     RES = ca.substitute(V, al.alias_from, al.alias_to)  # aliases -> +-representative
     if resolved:
         keys = list(resolved)

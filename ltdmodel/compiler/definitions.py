@@ -9,6 +9,7 @@ rows all resolve the first way are compiled exactly as before.
 
 from collections import defaultdict
 from dataclasses import dataclass
+from itertools import chain
 
 import casadi as ca
 
@@ -53,14 +54,6 @@ def _sum_candidates(r, var_of):
         yield j, -(sk * s) * rest
 
 
-def definition_candidates(r, var_of):
-    """Ways to read ``r == 0`` as ``var = expr``: for r = A - B, A + B, +-var; then, for a
-    longer sum, any of its terms that is a lone variable (built only when asked for: the
-    caller stops at the first candidate it can use)."""
-    yield from _two_term_candidates(r, var_of)
-    yield from _sum_candidates(r, var_of)
-
-
 def _two_term_candidates(r, var_of):
     i, s = _signed_var(r, var_of)
     if i is not None:
@@ -80,6 +73,19 @@ def _two_term_candidates(r, var_of):
                 out.append((j, e if s * other_sign > 0 else -e))
         return out
     return []
+
+
+def variables_read(exprs, var):
+    """The variable indices (of ``var``) that each of the SX scalars ``exprs`` reads, from
+    one sweep of the dependency pattern of them all instead of a ``symvar`` (a walk and a
+    list of symbols) per expression.  The pattern is structural, every operation reading
+    all its operands: it holds exactly the variables ``symvar`` finds (a call reads what
+    the called function's own pattern says it reads)."""
+    if not exprs:
+        return []
+    sp = ca.jacobian_sparsity(ca.vertcat(*exprs), var.vector).T  # a column per expression
+    colind, row = sp.colind(), sp.row()
+    return [set(row[colind[c]:colind[c + 1]]) for c in range(len(exprs))]
 
 
 @dataclass
@@ -105,13 +111,18 @@ def find_definitions(var, al):
     reads = {}  # unknown index -> the unknowns and others its definition reads
     used = set()
     Rs = al.rows
+    # a row is read as A - B, A + B or +-var first; only if that defines nothing new, as a
+    # longer sum solved for one of its lone-variable terms (built only when asked for)
+    two = [_two_term_candidates(r, var.of) for r in Rs]
+    read_of = iter(variables_read([e for cs in two for _, e in cs], var))
     for k, r in enumerate(Rs):
-        for i, expr in definition_candidates(r, var.of):
+        first = [(i, e, next(read_of)) for i, e in two[k]]
+        for i, expr, read in chain(first, ((i, e, None) for i, e in _sum_candidates(r, var.of))):
             if i is None or i < nS or i in defs or i in al.alias_of:
                 continue
-            # one walk of the expression for both questions (z in expr, what expr reads)
-            read = {var.index.get(s.element_hash()) for s in ca.symvar(expr)}
-            if i in read:
+            if read is None:  # one walk of the expression for both questions below
+                read = {var.index.get(s.element_hash()) for s in ca.symvar(expr)}
+            if i in read:  # z = expr(z) is no definition
                 continue
             defs[i], reads[i] = (expr, k), read
             used.add(k)
