@@ -71,10 +71,9 @@ class Variables:
         return self._vector
 
     def of(self, e):
-        """The variable index of the symbol ``e``, or None."""
-        if e.is_symbolic():
-            return self.index.get(e.element_hash())
-        return None
+        """The variable index of the SX scalar ``e`` if it is a variable's symbol, else None
+        (an element's hash is its node's address: no other live node has a variable's)."""
+        return self.index.get(e.element_hash())
 
 
 def variables(flat):
@@ -107,11 +106,12 @@ def eliminate_aliases(flat, var):
     rest = []
     for r, label, own in flat.eqs:
         pair = None
-        if r.is_op(ca.OP_SUB) or r.is_op(ca.OP_ADD):
+        op = r.op()
+        if op == ca.OP_SUB or op == ca.OP_ADD:
             a, b = var.of(r.dep(0)), var.of(r.dep(1))
             # derivatives take part only through explicit definitions
             if a is not None and b is not None and a < nS + nA and b < nS + nA:
-                pair = (a, b, 1.0 if r.is_op(ca.OP_SUB) else -1.0)
+                pair = (a, b, 1.0 if op == ca.OP_SUB else -1.0)
         if pair is None:
             rest.append((r, label, own))
             continue

@@ -16,10 +16,13 @@ import casadi as ca
 
 def _signed_var(e, var_of):
     """(index, sign) if e is a variable or its negation, else (None, 0)."""
-    if e.is_symbolic():
+    op = e.op()  # one call where is_symbolic, is_op and dep are one each
+    if op == ca.OP_PARAMETER:
         return var_of(e), 1.0
-    if e.is_op(ca.OP_NEG) and e.dep(0).is_symbolic():
-        return var_of(e.dep(0)), -1.0
+    if op == ca.OP_NEG:
+        d = e.dep(0)
+        if d.op() == ca.OP_PARAMETER:
+            return var_of(d), -1.0
     return None, 0.0
 
 
@@ -55,21 +58,23 @@ def _sum_candidates(r, var_of):
 
 
 def _two_term_candidates(r, var_of):
+    """Ways to read ``r == 0`` as ``var = expr`` for r = A - B, A + B or +-var."""
     i, s = _signed_var(r, var_of)
     if i is not None:
         return [(i, ca.SX(0))]
-    if r.is_op(ca.OP_NEG):  # CasADi folds (-a) - b into -(a + b)
+    op = r.op()
+    if op == ca.OP_NEG:  # CasADi folds (-a) - b into -(a + b)
         return _two_term_candidates(r.dep(0), var_of)
-    if r.is_op(ca.OP_SUB) or r.is_op(ca.OP_ADD):
-        sub = r.is_op(ca.OP_SUB)
+    if op == ca.OP_SUB or op == ca.OP_ADD:
+        other_sign = 1.0 if op == ca.OP_SUB else -1.0
+        terms = (r.dep(0), r.dep(1))
         out = []
-        for mine, other, other_sign in ((0, 1, 1.0 if sub else -1.0),
-                                        (1, 0, 1.0 if sub else -1.0)):
-            j, s = _signed_var(r.dep(mine), var_of)
+        for mine, other in ((0, 1), (1, 0)):
+            j, s = _signed_var(terms[mine], var_of)
             if j is not None:
                 # s*var (+/-) other = 0 with A - B: var = B/s ; A + B: var = -B/s
                 # s*var - B = 0 -> var = s*B ;  s*var + B = 0 -> var = -s*B (s = +-1)
-                e = r.dep(other)
+                e = terms[other]
                 out.append((j, e if s * other_sign > 0 else -e))
         return out
     return []
