@@ -498,30 +498,50 @@ def _defs_read(index, def_unit, exprs):
     return {j for j in found if j is not None and j in def_unit}
 
 
-def _resolve(keys, exprs, syms, def_reads):
-    """Substitute the unit's own definitions into each other (their order is acyclic),
-    in as many passes as their chains of reads need (``def_reads``: definition -> the
-    definitions it reads)."""
-    own = set(keys)
-    passes = substitution_passes({i: def_reads[i] & own for i in keys})
-    if not passes:
-        return exprs
-    Z = ca.vertcat(*[syms[i] for i in keys])
-    E = exprs
-    for _ in range(passes):
-        E = ca.substitute(E, Z, E)
-    return E
+def _resolved_batches(units, defs, rows, syms, def_reads, read_defs):
+    """The outputs of the units that read their own definitions (``units``: (dk, outs_d,
+    rk, ms) each: the unit's definitions, those of them read elsewhere, its rows, its
+    members): the definitions substituted into each other, in as many passes as their
+    chains of reads need (``def_reads``: definition -> the definitions it reads), then
+    into the rows; returns each unit's outputs (``outs_d``, then its rows).
 
-
-def _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads):
-    """A unit's outputs (its definitions ``outs_d`` read elsewhere, then its rows ``rk``)
-    with its definitions ``dk``, which read each other, substituted."""
-    E = _resolve(dk, ca.vertcat(*[defs[i] for i in dk]), syms, def_reads)
-    resolved = dict(zip(dk, ca.vertsplit(E)))
-    R = ca.vertcat(*[rows[r] for r in rk]) if rk else ca.SX(0, 1)
-    if rk:
-        R = ca.substitute(R, ca.vertcat(*[syms[i] for i in dk]), E)
-    return ca.vertcat(*[resolved[i] for i in outs_d], R)
+    A unit's substitution is its own, but units that need the same number of passes and
+    read none of each other's definitions are substituted in one call (CasADi's calls
+    cost about 0.4 ms each, whatever their size): replaying them together makes each
+    unit's graph the one its own call would (a node two units shared is made once for
+    both instead of once for each; a unit's template sees only its own graph)."""
+    batches = {}  # passes -> [(units, their definitions, what they read)]
+    for n, (dk, _, _, ms) in enumerate(units):
+        own = set(dk)
+        passes = substitution_passes({i: def_reads[i] & own for i in dk})
+        reads = set().union(*[read_defs[u] for u in ms]) - own
+        for batch in batches.setdefault(passes, []):
+            if reads.isdisjoint(batch[1]) and own.isdisjoint(batch[2]):
+                break
+        else:
+            batch = ([], set(), set())
+            batches[passes].append(batch)
+        batch[0].append(n)
+        batch[1].update(own)
+        batch[2].update(reads)
+    out = [None] * len(units)
+    for passes, found in batches.items():
+        for members, _, _ in found:
+            dk = [i for n in members for i in units[n][0]]
+            rk = [r for n in members for r in units[n][2]]
+            Z = ca.vertcat(*[syms[i] for i in dk])
+            E = ca.vertcat(*[defs[i] for i in dk])
+            for _ in range(passes):
+                E = ca.substitute(E, Z, E)
+            resolved = dict(zip(dk, ca.vertsplit(E)))
+            R = ca.vertsplit(ca.substitute(ca.vertcat(*[rows[r] for r in rk]), Z, E)) \
+                if rk else []
+            at = 0
+            for n in members:
+                _, outs_d, rk_n, _ = units[n]
+                out[n] = ca.vertcat(*[resolved[i] for i in outs_d], *R[at:at + len(rk_n)])
+                at += len(rk_n)
+    return out
 
 
 def _units(*, index, defs, def_reads, def_owner, rows, row_owner, ode_vars):
@@ -655,13 +675,18 @@ def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_ow
     pending = defaultdict(list)  # (level, structure number) -> instances
     kinds = {}
     structures = _Structures()
-    for k, ms in enumerate(merged):
+    units, own_reads = [], []
+    for ms in merged:
         dk = [i for u in ms for i in unit_defs[u]]
-        rk = [r for u in ms for r in unit_rows[u]]
-        outs_d = [i for i in dk if i in needed]
+        units.append((dk, [i for i in dk if i in needed], [r for u in ms for r in unit_rows[u]],
+                      ms))
         # the unit reads its own definitions (else substituting them changes nothing)
-        if dk and (len(ms) > 1 or not read_defs[ms[0]].isdisjoint(dk)):
-            out = _resolved_outputs(dk, outs_d, rk, defs, rows, syms, def_reads)
+        own_reads.append(bool(dk) and (len(ms) > 1 or not read_defs[ms[0]].isdisjoint(dk)))
+    resolved = iter(_resolved_batches([u for u, r in zip(units, own_reads) if r], defs, rows,
+                                      syms, def_reads, read_defs))
+    for k, ((_, outs_d, rk, ms), reads_own) in enumerate(zip(units, own_reads)):
+        if reads_own:
+            out = next(resolved)
         else:  # one concatenation: CasADi's calls cost tens of us each, whatever their size
             out = ca.vertcat(*[defs[i] for i in outs_d], *[rows[r] for r in rk])
         if out.numel() == 0:

@@ -1,0 +1,149 @@
+"""The compile passes of a cold build by phase (issue 23): aliases, definitions, structure,
+assemble and the grouping pass (with flatten and connect for reference), in the tree of a
+commit (read from git: the base) and in this tree, alternating, each build in a fresh
+process.
+
+    PYTHONPATH=. python benchmarks/bench_passes.py --against REV [--cases 212-wedge
+        212-lookup 848-wedge] [--rounds 2] [--out benchmarks/results/bench_passes]
+
+Each process builds the train (bench_build.py's cases), then times every pass (CPU time
+of the process and wall time) and hashes what they made: the flat residual's
+serialisation (what the library key hashes) and the grouped DAE (every template's
+serialisation, gathers, levels, indices, constants; tests/compiler/test_grouping_pass.py's
+``grouped_digest``), so the rows also say whether both trees built the same model.  The
+machine is shared (2 cores): every row prints the load at its start; read the base and
+this tree of one round against each other, CPU time first.  Writes ``OUT.txt`` and
+``OUT.json``.  Not a test.
+"""
+
+import argparse
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "benchmarks" / "results" / "bench_passes"
+#: case -> (gear, wagons or None for the consist's 210, locomotives): bench_build.py's
+CASES = {"212-wedge": ("wedge", None, 2), "212-lookup": ("lookup", None, 2),
+         "848-wedge": ("wedge", 840, 8)}
+PHASES = ("flatten", "connect", "aliases", "definitions", "structure", "assemble",
+          "grouping")
+#: the passes this work is about (issue 23: 1.08 s at 212, 4.78 s at 848 before)
+OURS = ("aliases", "definitions", "structure", "assemble", "grouping")
+
+
+def load():
+    return "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
+
+
+def _digest(text):
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def one(case):
+    """In this process (the tree on PYTHONPATH): the passes of ``case`` timed, and the
+    digests of what they made."""
+    from ltdmodel.studies.rigs import build_train
+
+    from ltdmodel.compiler import PASSES, Compilation
+
+    gear, wagons, locos = CASES[case]
+    c = Compilation(build_train(gear, wagons, locomotives=locos))
+    cpu, wall = {}, {}
+
+    def clock(name, fn):
+        t0, w0 = time.process_time(), time.perf_counter()
+        fn()
+        cpu[name], wall[name] = time.process_time() - t0, time.perf_counter() - w0
+
+    for name, run in PASSES:
+        clock(name, lambda run=run: run(c))
+    m = c.model
+    clock("grouping", lambda: m.grouped)
+    g = m.grouped
+    grouped = _digest(repr((
+        [(x.name, x.template.serialize(), x.owners, x.gather.tolist(), x.base, x.level)
+         for x in g.groups],
+        g.levels, g.ode_index.tolist(), g.alg_index.tolist(), g.n_work,
+        g.constants.tobytes().hex())))
+    return {"cpu": cpu, "wall": wall, "states": m.nx,
+            "residual": _digest(m.residual_function().serialize()),
+            "observables": _digest(m.observable_function().serialize()), "grouped": grouped}
+
+
+def row(r):
+    cells = " ".join(f"{r['cpu'].get(p, float('nan')):6.3f}" for p in PHASES)
+    ours = sum(r["cpu"][p] for p in OURS)
+    return (f"{r['round']:2d} {r['tree']:9s} {r['case']:10s} {ours:6.3f} | {cells} | "
+            f"{r['residual']} {r['grouped']}  load {r['load']}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", metavar="REV", help="the base commit")
+    ap.add_argument("--cases", nargs="+", default=list(CASES), choices=tuple(CASES))
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--one", metavar="CASE", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.one:
+        print(json.dumps(one(args.one)))
+        return
+    if not args.against:
+        ap.error("--against REV is needed (the base the passes are compared with)")
+    lines = [f"bench_passes: the compile passes by phase, CPU s of a fresh process each, "
+             f"{args.against} (base) and this tree alternating "
+             f"({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load {load()} at the "
+             f"start; 2 shared cores)", "",
+             f"{'':2s} {'tree':9s} {'case':10s} {'ours':>6s} | "
+             + " ".join(f"{p[:6]:>6s}" for p in PHASES)
+             + " | residual, grouped digests", ]
+    print("\n".join(lines), flush=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as tree:
+        subprocess.run(f"git -C {ROOT} archive {args.against} | tar -x -C {tree}",
+                       shell=True, check=True)
+        for k in range(args.rounds):
+            for case in args.cases:
+                for label, root in (("base", Path(tree)), ("this tree", ROOT)):
+                    with tempfile.TemporaryDirectory() as cache:
+                        env = dict(os.environ, LTDMODEL_CACHE=cache, PYTHONPATH=str(root))
+                        at = load()
+                        out = subprocess.run([sys.executable, __file__, "--one", case],
+                                             env=env, cwd=root, capture_output=True,
+                                             text=True, check=True)
+                    r = json.loads(out.stdout.strip().splitlines()[-1])
+                    r.update({"round": k, "tree": label, "case": case, "load": at})
+                    rows.append(r)
+                    lines.append(row(r))
+                    print(lines[-1], flush=True)
+    lines += ["", "least CPU time over the rounds (s), base -> this tree:"]
+    summary = {}
+    for case in args.cases:
+        best = {label: {p: min(r["cpu"][p] for r in rows
+                               if r["case"] == case and r["tree"] == label)
+                        for p in PHASES} for label in ("base", "this tree")}
+        same = len({(r["residual"], r["observables"], r["grouped"]) for r in rows
+                    if r["case"] == case}) == 1
+        summary[case] = {"base": best["base"], "this tree": best["this tree"],
+                         "same model": same}
+        b, t = (sum(best[x][p] for p in OURS) for x in ("base", "this tree"))
+        lines.append(f"  {case}: the passes {' + '.join(OURS)} {b:.2f} -> {t:.2f} s "
+                     f"(x{t / b:.2f}); " + ", ".join(
+                         f"{p} {best['base'][p]:.2f} -> {best['this tree'][p]:.2f}"
+                         for p in PHASES) + f"; the same model: {'yes' if same else 'NO'}")
+    print("\n".join(lines[-len(args.cases) - 1:]), flush=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
+    args.out.with_suffix(".json").write_text(json.dumps(
+        {"against": args.against, "rows": rows, "summary": summary}, indent=1) + "\n")
+    print(f"written {args.out}.txt, .json")
+
+
+if __name__ == "__main__":
+    main()
