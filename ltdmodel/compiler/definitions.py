@@ -150,17 +150,23 @@ def find_definitions(var, al):
     for i in set(defs) - set(order):  # on a cycle: keep as an implicit equation
         used.discard(defs.pop(i)[1])
     deps = {i: deps[i] & defs.keys() for i in defs}
-    # resolve by repeated vector substitution (casadi.substitute_inplace would be one
-    # sweep but crashes on call nodes, box tables)
+    # resolve depth by depth: a definition reads only definitions of smaller depth, so one
+    # substitution of those (already resolved) resolves its depth, each expression replayed
+    # once (casadi.substitute_inplace would be one sweep but crashes on call nodes, box
+    # tables); every definition is then one node wherever it is read
+    resolved = {}
     if defs:
-        keys = list(defs)
-        Z = ca.vertcat(*[var.syms[i] for i in keys])
-        E = ca.vertcat(*[defs[i][0] for i in keys])
-        for _ in range(substitution_passes(deps)):
-            E = ca.substitute(E, Z, E)
-        resolved = dict(zip(keys, ca.vertsplit(E)))
-    else:
-        resolved = {}
+        depth = chain_depths(deps)
+        Z, E = [], []
+        for d in range(max(depth.values()) + 1):
+            keys = [i for i in defs if depth[i] == d]
+            exprs = ca.vertcat(*[defs[i][0] for i in keys])
+            if d:
+                exprs = ca.substitute(exprs, ca.vertcat(*Z), ca.vertcat(*E))
+            resolved.update(zip(keys, ca.vertsplit(exprs)))
+            Z += [var.syms[i] for i in keys]
+            E += [resolved[i] for i in keys]
+        Z, E = ca.vertcat(*Z), ca.vertcat(*E)
 
     keep = [k for k in range(len(Rs)) if k not in used]
     G = ca.vertcat(*[Rs[k] for k in keep]) if keep else ca.SX(0, 1)
@@ -170,14 +176,10 @@ def find_definitions(var, al):
     return Definitions(defs, resolved, keep, G, labels, deps)
 
 
-def substitution_passes(deps):
-    """How many passes ``E = substitute(E, Z, E)`` resolve definitions that read each
-    other (``deps``: definition -> the definitions it reads, acyclic): a pass replaces
-    every definition read by its current expression, so after ``m`` passes an expression
-    reads a definition only at the end of a chain of ``2**m`` reads; the passes stop when
-    none is that long.  Counting them from the graph spares the test
-    ``depends_on(E, Z)`` before each pass (a walk of the whole graph each)."""
-    depth = {}  # definition -> the longest chain of reads from it
+def chain_depths(deps):
+    """Each definition's longest chain of reads (``deps``: definition -> the definitions
+    it reads, acyclic): 0 for one that reads none."""
+    depth = {}
     for start in deps:
         stack = [start]
         while stack:
@@ -188,7 +190,17 @@ def substitution_passes(deps):
                 continue
             stack.pop()
             depth[i] = 1 + max((depth[j] for j in deps[i]), default=-1)
-    longest = max(depth.values(), default=0)
+    return depth
+
+
+def substitution_passes(deps):
+    """How many passes ``E = substitute(E, Z, E)`` resolve definitions that read each
+    other (``deps``: definition -> the definitions it reads, acyclic): a pass replaces
+    every definition read by its current expression, so after ``m`` passes an expression
+    reads a definition only at the end of a chain of ``2**m`` reads; the passes stop when
+    none is that long.  Counting them from the graph spares the test
+    ``depends_on(E, Z)`` before each pass (a walk of the whole graph each)."""
+    longest = max(chain_depths(deps).values(), default=0)
     passes = 0
     while 2 ** passes <= longest:
         passes += 1

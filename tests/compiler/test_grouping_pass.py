@@ -152,13 +152,17 @@ def grouped_digest(g):
 #: cost-per-instance work of issue 23 (the flat residual's serialisation is what the
 #: compiled library's key, ltdmodel.codegen.library.grouped_key, hashes); regenerate with
 #: ``m = ltd.compile(TRAINS[name]()); _digest(m.residual_function().serialize()), ...``
-#: after a change that is meant to change the model
+#: after a change that is meant to change the model.  The flat residual's and observables'
+#: were regenerated when the definitions were resolved depth by depth (each definition one
+#: node wherever it is read, instead of a copy per substitution pass: 0.1-0.5 % fewer
+#: instructions, every value the same to the bit, test_passes.py); the grouped DAE's did
+#: not move
 DIGESTS = {
-    "wedge": ("7588b434c0e8a1f5", "c6ff080e35b974db", "9776050689df2c62"),
-    "lookup": ("ac87e6d976a31dee", "d13af71f879780bc", "1a9539fceec594ad"),
+    "wedge": ("b7e788395c36d370", "d43d932b22820264", "9776050689df2c62"),
+    "lookup": ("d4220e7753e29393", "cfbb26884f9b8406", "1a9539fceec594ad"),
     # pneumatic: regenerated when pipe_polytropic_exponent became a parameter of the
     # polytropic pipe only (one parameter fewer: p and the work vector one shorter)
-    "pneumatic": ("e50acf580cdb8612", "f56f99503b3fb4be", "9ff7687eec55bbc7"),
+    "pneumatic": ("81cb1dec6c96cb82", "d8ef6c681073d492", "9ff7687eec55bbc7"),
 }
 
 
@@ -166,9 +170,9 @@ DIGESTS = {
 #: (ltdmodel.compiler.ordering, the default since issue 22's emergency target; the
 #: digests above are the same model in flatten's order, window 1)
 ORDERED_DIGESTS = {
-    "wedge": ("6a590516d7b338ee", "c119bf6b9ea5b94c", "cfa1d89828e76a94"),
-    "lookup": ("2e40db1182e06728", "e88ac47496f9942f", "c2c3ea2501eed585"),
-    "pneumatic": ("abd740d915539c1b", "4503d50ee1c4c2b1", "59e13fe5360ecd56"),
+    "wedge": ("647ec695d4fe97a5", "b4e76a9cf3d49701", "cfa1d89828e76a94"),
+    "lookup": ("b48a2bc3b9de97d8", "24388be90300bf18", "c2c3ea2501eed585"),
+    "pneumatic": ("2a51cf74779338cc", "ef98b45a206bf74b", "59e13fe5360ecd56"),
 }
 
 

@@ -2,10 +2,15 @@
 
 import gc
 
+import casadi as ca
+import numpy as np
 import pytest
 from ltdmodel.components.train.train import Train
+from ltdmodel.studies.rigs import build_train
 
 import ltdmodel as ltd
+from ltdmodel.compiler import PASSES, Compilation
+from ltdmodel.compiler.definitions import substitution_passes
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling import component
 
@@ -40,3 +45,34 @@ def test_der_of_something_else_is_an_error():
 
     with pytest.raises(ModelError, match="der\\(\\) applies to a state declared"):
         ltd.der(ca.SX.sym("x"))
+
+
+@pytest.mark.parametrize("kw", [{}, {"brake": "pneumatic"}, {"tables": "box"}],
+                         ids=["wedge", "pneumatic", "box-tables"])
+def test_definitions_resolved_depth_by_depth_are_the_repeated_substitution(kw):
+    """The definitions pass resolves each depth of definitions once (one node per
+    definition wherever it is read); the repeated substitution ``E = substitute(E, Z, E)``
+    it replaced made a copy of the definitions read at each pass.  Both evaluate the same
+    to the last bit (NaN where the other has NaN), at the model's start and at random
+    points, with fewer instructions now."""
+    c = Compilation(build_train("wedge", 6, **kw))
+    for name, run in PASSES:
+        run(c)
+        if name == "definitions":
+            break
+    dfn, syms = c.dfn, c.var.syms
+    keys = list(dfn.defs)
+    Z = ca.vertcat(*[syms[i] for i in keys])
+    E = ca.vertcat(*[dfn.defs[i][0] for i in keys])
+    assert substitution_passes(dfn.reads) >= 2  # chains of reads: copies made before
+    for _ in range(substitution_passes(dfn.reads)):
+        E = ca.substitute(E, Z, E)
+    now = ca.vertcat(*[dfn.resolved[i] for i in keys])
+    free = ca.symvar(ca.vertcat(now, E))
+    before, after = (ca.Function("f", [ca.vertcat(*free)], [e]) for e in (E, now))
+    assert after.n_instructions() < before.n_instructions()
+    rng = np.random.default_rng(5)
+    for k in range(6):
+        x = rng.normal(size=len(free)) * (1 if k % 2 else 100)
+        a, b = np.asarray(before(x)).ravel(), np.asarray(after(x)).ravel()
+        assert a.tobytes() == b.tobytes()
