@@ -46,19 +46,22 @@ def grouped_builder(flat, var, al, dfn, st, order):
     return grouped
 
 
-def _check_declared(root, known, equations, outputs):
-    """A StructureError naming the first symbol of the equations (then of the outputs)
-    that is not in ``known``: one sort of both graphs when every symbol is known (a
-    Function with ``known`` as its input has no free symbol; a symvar would also make a
-    Python object of every symbol); ``known`` repeating a symbol is searched as below."""
+def _declared(root, x, rest, equations, outputs):
+    """The Function ``[x, rest] -> [ode, alg, outputs]`` (``equations``: ode then alg), one
+    sort of every graph when each symbol is declared (``x`` the states, ``rest`` the other
+    known symbols); the pattern of its d ode / d x then needs no second sort.  A
+    StructureError names the first symbol of the equations (then of the outputs) that is
+    not known; None if the known symbols are not inputs CasADi takes (a symbol twice:
+    then they are searched by symbol and found declared)."""
+    ode, alg = equations
     try:
-        if not ca.Function("declared", [known], [equations, outputs],
-                           {"allow_free": True}).has_free():
-            return
-    except RuntimeError:  # not an input CasADi takes (a symbol twice): search by symbol
-        pass
-    known_ids = {s.element_hash() for s in ca.vertsplit(known)}
-    for what, expr in (("equations", equations), ("outputs", outputs)):
+        f = ca.Function("declared", [x, rest], [ode, alg, outputs], {"allow_free": True})
+        if not f.has_free():
+            return f
+    except RuntimeError:  # not an input CasADi takes
+        f = None
+    known_ids = {s.element_hash() for s in ca.vertsplit(ca.vertcat(x, rest))}
+    for what, expr in (("equations", ca.vertcat(ode, alg)), ("outputs", outputs)):
         for s in ca.symvar(expr):
             if s.element_hash() not in known_ids:
                 raise StructureError(
@@ -66,6 +69,7 @@ def _check_declared(root, known, equations, outputs):
                     f"of '{root.name}' (a parameter or variable of a component that was not "
                     "added to the model?)"
                 )
+    return f
 
 
 def assemble(flat, var, al, dfn, st):
@@ -98,8 +102,8 @@ def assemble(flat, var, al, dfn, st):
     # outputs may refer to any variable: express them in x, z, p, t only
     out_expr = ca.vertcat(*[e for _, e, _, _ in outputs]) if outputs else ca.SX(0, 1)
     O = ca.vertcat(RES[:nS + nA], ode, ca.substitute(out_expr, V, RES))
-    _check_declared(root, ca.vertcat(x, z, *[p.symbol for _, p in params], time),
-                    ca.vertcat(ode, G), O)
+    declared = _declared(root, x, ca.vertcat(z, *[p.symbol for _, p in params], time),
+                         (ode, G), O)
     info = {}
     for n, v in states + algs:
         info[n] = VarInfo(n, v.unit, v.description, v.kind)
@@ -108,7 +112,7 @@ def assemble(flat, var, al, dfn, st):
     for n, _, unit, desc in outputs:
         info[n] = VarInfo(n, unit, desc, "output")
     # the states in the order of the Newton matrix's sparse LU (ltdmodel.compiler.ordering)
-    order = state_order(ode, x)
+    order = state_order(ode, x, declared.jac_sparsity(0, 0) if declared else None)
     x, ode, states = x[order.tolist()], ode[order.tolist()], [states[i] for i in order]
 
     return Model(

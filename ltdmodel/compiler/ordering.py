@@ -54,11 +54,13 @@ def windowed_minimum_degree(rows, cols, n, window=None):
     return np.array(order, dtype=int)
 
 
-def state_order(ode, x):
+def state_order(ode, x, pattern=None):
     """The order of the states ``x`` (SX column) by :func:`windowed_minimum_degree` of
-    the pattern of ``jacobian(ode, x)``."""
+    the pattern of ``jacobian(ode, x)`` (``pattern``, if already known)."""
     n = x.numel()
     if n < 2:
         return np.arange(n)
-    rows, cols = ca.jacobian_sparsity(ode, x).get_triplet()
+    if pattern is None:
+        pattern = ca.jacobian_sparsity(ode, x)
+    rows, cols = pattern.get_triplet()
     return windowed_minimum_degree(rows, cols, n)
