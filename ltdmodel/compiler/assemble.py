@@ -79,14 +79,12 @@ def assemble(flat, var, al, dfn, st):
     root, params, states, algs, outputs = flat.root, flat.params, flat.states, flat.algs, \
         flat.outputs
     nS, nA = var.nS, var.nA
-    allnames, allsyms = var.names, var.syms
+    allnames = var.names
     resolved = dfn.resolved
     V = var.vector
     RES = ca.substitute(V, al.alias_from, al.alias_to)  # aliases -> +-representative
     if resolved:
-        keys = list(resolved)
-        RES = ca.substitute(RES, ca.vertcat(*[allsyms[i] for i in keys]),
-                            ca.vertcat(*[resolved[i] for i in keys]))
+        RES = ca.substitute(RES, dfn.Z, dfn.E)
     x = V[:nS]
     ode = RES[nS + nA:]
     z_idx = st.unknown
@@ -102,8 +100,8 @@ def assemble(flat, var, al, dfn, st):
     # outputs may refer to any variable: express them in x, z, p, t only
     out_expr = ca.vertcat(*[e for _, e, _, _ in outputs]) if outputs else ca.SX(0, 1)
     O = ca.vertcat(RES[:nS + nA], ode, ca.substitute(out_expr, V, RES))
-    declared = _declared(root, x, ca.vertcat(z, *[p.symbol for _, p in params], time),
-                         (ode, G), O)
+    psyms = ca.vertcat(*[q.symbol for _, q in params]) if params else ca.SX(0, 1)
+    declared = _declared(root, x, ca.vertcat(z, psyms, time), (ode, G), O)
     info = {}
     for n, v in states + algs:
         info[n] = VarInfo(n, v.unit, v.description, v.kind)
@@ -118,7 +116,7 @@ def assemble(flat, var, al, dfn, st):
     return Model(
         name=root.name,
         grouped=grouped_builder(flat, var, al, dfn, st, order),
-        x=x, z=z, p=ca.vertcat(*[p.symbol for _, p in params]) if params else ca.SX(0, 1),
+        x=x, z=z, p=psyms,
         t=time, ode=ode, alg=G,
         state_names=[n for n, _ in states],
         state_start=np.array([v.start for _, v in states]),

@@ -99,7 +99,8 @@ class Definitions:
     expressions with aliases substituted but not each other; ``resolved``: defined index
     -> expression in the unknowns only; ``keep``: rows that stay implicit; ``G`` and
     ``labels``: those rows, definitions substituted; ``reads``: defined index -> the
-    other definitions its expression reads."""
+    other definitions its expression reads; ``Z`` and ``E``: the defined symbols and their
+    resolved expressions as two columns (in ``resolved``'s order)."""
 
     defs: dict
     resolved: dict
@@ -107,6 +108,8 @@ class Definitions:
     G: ca.SX
     labels: list
     reads: dict
+    Z: ca.SX = None
+    E: ca.SX = None
 
 
 def find_definitions(var, al):
@@ -173,7 +176,7 @@ def find_definitions(var, al):
     labels = [al.labels[k] for k in keep]
     if resolved:
         G = ca.substitute(G, Z, E)
-    return Definitions(defs, resolved, keep, G, labels, deps)
+    return Definitions(defs, resolved, keep, G, labels, deps, *((Z, E) if resolved else ()))
 
 
 def chain_depths(deps):
