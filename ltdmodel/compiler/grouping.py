@@ -533,14 +533,21 @@ def _resolved_batches(units, defs, rows, syms, def_reads, read_defs):
             E = ca.vertcat(*[defs[i] for i in dk])
             for _ in range(passes):
                 E = ca.substitute(E, Z, E)
-            resolved = dict(zip(dk, ca.vertsplit(E)))
-            R = ca.vertsplit(ca.substitute(ca.vertcat(*[rows[r] for r in rk]), Z, E)) \
-                if rk else []
-            at = 0
+            if rk:
+                E = ca.vertcat(E, ca.substitute(ca.vertcat(*[rows[r] for r in rk]), Z, E))
+            # each unit's outputs picked from E (its definitions read elsewhere, then its
+            # rows, after all definitions): one indexing and a slice per unit, as a
+            # concatenation per unit costs tens of us whatever its size
+            at = {i: k for k, i in enumerate(dk)}
+            pick, ends, row = [], [], len(dk)
             for n in members:
                 _, outs_d, rk_n, _ = units[n]
-                out[n] = ca.vertcat(*[resolved[i] for i in outs_d], *R[at:at + len(rk_n)])
-                at += len(rk_n)
+                pick += [at[i] for i in outs_d] + list(range(row, row + len(rk_n)))
+                row += len(rk_n)
+                ends.append(len(pick))
+            picked = E[pick]
+            for n, a, b in zip(members, [0] + ends[:-1], ends):
+                out[n] = picked[a:b]
     return out
 
 
@@ -684,11 +691,16 @@ def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_ow
         own_reads.append(bool(dk) and (len(ms) > 1 or not read_defs[ms[0]].isdisjoint(dk)))
     resolved = iter(_resolved_batches([u for u, r in zip(units, own_reads) if r], defs, rows,
                                       syms, def_reads, read_defs))
+    # the other units' outputs as they are, sliced from one concatenation of them all (a
+    # CasADi call costs tens of us whatever its size)
+    ends, parts = [], []
+    for (_, outs_d, rk, _), reads_own in zip(units, own_reads):
+        if not reads_own:
+            parts += [defs[i] for i in outs_d] + [rows[r] for r in rk]
+        ends.append(len(parts))
+    plain = ca.vertcat(*parts) if parts else ca.SX(0, 1)
     for k, ((_, outs_d, rk, ms), reads_own) in enumerate(zip(units, own_reads)):
-        if reads_own:
-            out = next(resolved)
-        else:  # one concatenation: CasADi's calls cost tens of us each, whatever their size
-            out = ca.vertcat(*[defs[i] for i in outs_d], *[rows[r] for r in rk])
+        out = next(resolved) if reads_own else plain[ends[k - 1] if k else 0:ends[k]]
         if out.numel() == 0:
             continue
         # one sort of the unit's graph gives its inputs (in symvar's order) and its print
