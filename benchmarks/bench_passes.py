@@ -7,8 +7,9 @@ process.
         212-lookup 848-wedge] [--rounds 2] [--out benchmarks/results/bench_passes]
 
 Each process builds the train (bench_build.py's cases), then times every pass (CPU time
-of the process and wall time) and hashes what they made: the flat residual's
-serialisation (what the library key hashes) and the grouped DAE (every template's
+of the process and wall time) and hashes what they made: the flat residual's and the
+observables' serialisations (what the library key hashes), their values at the model's
+start and at three random points (every byte), and the grouped DAE (every template's
 serialisation, gathers, levels, indices, constants; tests/compiler/test_grouping_pass.py's
 ``grouped_digest``), so the rows also say whether both trees built the same model.  The
 machine is shared (2 cores): every row prints the load at its start; read the base and
@@ -25,6 +26,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results" / "bench_passes"
@@ -71,16 +74,41 @@ def one(case):
          for x in g.groups],
         g.levels, g.ode_index.tolist(), g.alg_index.tolist(), g.n_work,
         g.constants.tobytes().hex())))
+    rng = np.random.default_rng(3)
+    values = hashlib.sha256()
+    for f in (m.residual_function(), m.observable_function()):
+        points = [[m.state_start, m.alg_start, m.parameter_vector(), 0.0]] + [
+            [rng.normal(size=f.size1_in(i)) * 10 for i in range(f.n_in())] for _ in range(3)]
+        for args in points:
+            for v in f.call(args):
+                values.update(np.asarray(v, dtype=float).tobytes())
     return {"cpu": cpu, "wall": wall, "states": m.nx,
             "residual": _digest(m.residual_function().serialize()),
-            "observables": _digest(m.observable_function().serialize()), "grouped": grouped}
+            "observables": _digest(m.observable_function().serialize()),
+            "values": values.hexdigest()[:16], "grouped": grouped}
+
+
+def table(results):
+    """The markdown table of docs/architecture.md (the passes by phase, least CPU time of
+    the rounds, base and this tree) from the results."""
+    lines = ["| case | tree | " + " | ".join(PHASES) + " | the five passes | grouped DAE, "
+             "flat values |", "|---" * (len(PHASES) + 4) + "|"]
+    for case, s in results["summary"].items():
+        for label in ("base", "this tree"):
+            best = s[label]
+            same = ("the same, the same" if s["same grouped"] and s["same values"]
+                    else "NOT the same")
+            lines.append(f"| {case} | {label} | " + " | ".join(
+                f"{best[p]:.2f}" for p in PHASES) + f" | {sum(best[p] for p in OURS):.2f} | "
+                + (same if label == "this tree" else "") + " |")
+    return "\n".join(lines)
 
 
 def row(r):
     cells = " ".join(f"{r['cpu'].get(p, float('nan')):6.3f}" for p in PHASES)
     ours = sum(r["cpu"][p] for p in OURS)
     return (f"{r['round']:2d} {r['tree']:9s} {r['case']:10s} {ours:6.3f} | {cells} | "
-            f"{r['residual']} {r['grouped']}  load {r['load']}")
+            f"{r['grouped']} {r['values']} {r['residual']}  load {r['load']}")
 
 
 def main(argv=None):
@@ -102,7 +130,7 @@ def main(argv=None):
              f"start; 2 shared cores)", "",
              f"{'':2s} {'tree':9s} {'case':10s} {'ours':>6s} | "
              + " ".join(f"{p[:6]:>6s}" for p in PHASES)
-             + " | residual, grouped digests", ]
+             + " | digests: grouped DAE, flat values, flat residual", ]
     print("\n".join(lines), flush=True)
     rows = []
     with tempfile.TemporaryDirectory() as tree:
@@ -128,15 +156,22 @@ def main(argv=None):
         best = {label: {p: min(r["cpu"][p] for r in rows
                                if r["case"] == case and r["tree"] == label)
                         for p in PHASES} for label in ("base", "this tree")}
-        same = len({(r["residual"], r["observables"], r["grouped"]) for r in rows
-                    if r["case"] == case}) == 1
+        mine = [r for r in rows if r["case"] == case]
+        same = {q: len({r[q] for r in mine}) == 1
+                for q in ("grouped", "values", "residual", "observables")}
         summary[case] = {"base": best["base"], "this tree": best["this tree"],
-                         "same model": same}
+                         "same grouped": same["grouped"], "same values": same["values"],
+                         "same serialisations": same["residual"] and same["observables"]}
         b, t = (sum(best[x][p] for p in OURS) for x in ("base", "this tree"))
         lines.append(f"  {case}: the passes {' + '.join(OURS)} {b:.2f} -> {t:.2f} s "
                      f"(x{t / b:.2f}); " + ", ".join(
                          f"{p} {best['base'][p]:.2f} -> {best['this tree'][p]:.2f}"
-                         for p in PHASES) + f"; the same model: {'yes' if same else 'NO'}")
+                         for p in PHASES) + "; the grouped DAE "
+                     + ("the same" if same["grouped"] else "NOT the same") + ", the flat "
+                     "residual's and observables' values " + ("the same" if same["values"]
+                                                               else "NOT the same")
+                     + ", their serialisations " + ("the same" if same["residual"] and
+                                                    same["observables"] else "not"))
     print("\n".join(lines[-len(args.cases) - 1:]), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
