@@ -304,6 +304,21 @@ def test_the_passes_cost_table_is_that_of_bench_grouping_json():
     assert bench.table(results) in doc
 
 
+def test_the_passes_again_table_is_that_of_passes7_json():
+    """docs/architecture.md "The passes again" quotes the committed run of
+    benchmarks/bench_passes.py (two rounds against the commit it names), in which both
+    trees built the same grouped DAE and flat residual and observable values."""
+    import benchmarks.bench_passes as bench
+
+    results = json.loads((ROOT / "benchmarks" / "results" / "passes7.json").read_text())
+    assert all(s["same grouped"] and s["same values"] for s in results["summary"].values())
+    assert {r["round"] for r in results["rows"]} == {0, 1}
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    base = results["against"]
+    assert f"the least of two rounds, the\ntree before this work (commit {base}," in doc
+    assert bench.table(results) in doc
+
+
 def test_the_fused_program_table_is_that_of_bench_fused_json():
     """docs/architecture.md's "The fused program, measured" block is generated from
     benchmarks/results/bench_fused.json (benchmarks/bench_fused.py --write-docs)."""
