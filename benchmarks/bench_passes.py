@@ -11,13 +11,15 @@ of the process and wall time) and hashes what they made: the flat residual's and
 observables' serialisations (what the library key hashes), their values at the model's
 start and at three random points (every byte), and the grouped DAE (every template's
 serialisation, gathers, levels, indices, constants; tests/compiler/test_grouping_pass.py's
-``grouped_digest``), so the rows also say whether both trees built the same model.  The
+``grouped_digest``), so the rows also say whether both trees built the same model; and
+the time Python's cyclic garbage collector spent in each pass (``gc.callbacks``).  The
 machine is shared (2 cores): every row prints the load at its start; read the base and
 this tree of one round against each other, CPU time first.  Writes ``OUT.txt`` and
 ``OUT.json``.  Not a test.
 """
 
 import argparse
+import gc
 import hashlib
 import json
 import os
@@ -57,12 +59,24 @@ def one(case):
 
     gear, wagons, locos = CASES[case]
     c = Compilation(build_train(gear, wagons, locomotives=locos))
-    cpu, wall = {}, {}
+    cpu, wall, collected = {}, {}, {}
+    start, spent, full = [0.0], [0.0], [0]
+
+    def collecting(phase, info):  # the cyclic garbage collector's time (wall)
+        if phase == "start":
+            start[0] = time.perf_counter()
+        else:
+            spent[0] += time.perf_counter() - start[0]
+            full[0] += info["generation"] == 2
+
+    gc.callbacks.append(collecting)
 
     def clock(name, fn):
+        spent[0], full[0] = 0.0, 0
         t0, w0 = time.process_time(), time.perf_counter()
         fn()
         cpu[name], wall[name] = time.process_time() - t0, time.perf_counter() - w0
+        collected[name] = {"s": spent[0], "full": full[0]}
 
     for name, run in PASSES:
         clock(name, lambda run=run: run(c))
@@ -82,7 +96,8 @@ def one(case):
         for args in points:
             for v in f.call(args):
                 values.update(np.asarray(v, dtype=float).tobytes())
-    return {"cpu": cpu, "wall": wall, "states": m.nx,
+    gc.callbacks.remove(collecting)
+    return {"cpu": cpu, "wall": wall, "gc": collected, "states": m.nx,
             "residual": _digest(m.residual_function().serialize()),
             "observables": _digest(m.observable_function().serialize()),
             "values": values.hexdigest()[:16], "grouped": grouped}
@@ -172,7 +187,13 @@ def main(argv=None):
                                                                else "NOT the same")
                      + ", their serialisations " + ("the same" if same["residual"] and
                                                     same["observables"] else "not"))
-    print("\n".join(lines[-len(args.cases) - 1:]), flush=True)
+        for label in ("base", "this tree"):
+            spent = [sum(r["gc"][p]["s"] for p in PHASES) for r in mine if r["tree"] == label]
+            full = [sum(r["gc"][p]["full"] for p in PHASES) for r in mine if r["tree"] == label]
+            lines.append(f"    {label}: the garbage collector's collections during the "
+                         f"passes {min(spent):.2f}-{max(spent):.2f} s of wall time, "
+                         f"{min(full)}-{max(full)} of them full (generation 2)")
+    print("\n".join(lines[-3 * len(args.cases) - 1:]), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
     args.out.with_suffix(".json").write_text(json.dumps(

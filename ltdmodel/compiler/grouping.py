@@ -506,8 +506,8 @@ def _resolved_batches(units, defs, rows, syms, def_reads, read_defs):
     into the rows; returns each unit's outputs (``outs_d``, then its rows).
 
     A unit's substitution is its own, but units that need the same number of passes and
-    read none of each other's definitions are substituted in one call (CasADi's calls
-    cost about 0.4 ms each, whatever their size): replaying them together makes each
+    read none of each other's definitions are substituted in one call (a CasADi call has
+    a cost of its own, whatever its size): replaying them together makes each
     unit's graph the one its own call would (a node two units shared is made once for
     both instead of once for each; a unit's template sees only its own graph)."""
     batches = {}  # passes -> [(units, their definitions, what they read)]
