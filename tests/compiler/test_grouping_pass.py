@@ -149,8 +149,9 @@ def grouped_digest(g):
 
 
 #: (residual, observables, grouped DAE) digests of the compile passes' output before the
-#: cost-per-instance work of issue 23 (the flat residual's serialisation is what the
-#: compiled library's key, ltdmodel.codegen.library.grouped_key, hashes); regenerate with
+#: cost-per-instance work of issue 23 (the grouped DAE's is what the compiled library's key,
+#: ltdmodel.codegen.library.grouped_key, hashes, the flat residual's what it hashed before
+#: that); regenerate with
 #: ``m = ltd.compile(TRAINS[name]()); _digest(m.residual_function().serialize()), ...``
 #: after a change that is meant to change the model.  The flat residual's and observables'
 #: were regenerated when the definitions were resolved depth by depth (each definition one
