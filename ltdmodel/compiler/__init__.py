@@ -30,6 +30,7 @@ from ltdmodel.compiler.definitions import find_definitions
 from ltdmodel.compiler.flatten import check_names, flatten
 from ltdmodel.compiler.structure import check_structure
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.collection import built_without_collection
 from ltdmodel.modelling.component import Component
 
 __all__ = ["compile", "PASSES", "VarInfo"]
@@ -79,6 +80,7 @@ PASSES = (("flatten", _flatten), ("connect", _connect), ("aliases", _aliases),
           ("definitions", _definitions), ("structure", _structure), ("assemble", _assemble))
 
 
+@built_without_collection  # the passes free almost nothing (ltdmodel.modelling.collection)
 def compile(system):  # noqa: A001 - the natural name; ltdmodel.compiler is the API
     """Run the :data:`PASSES` on ``system`` and return its
     :class:`~ltdmodel.compiler.model.Model`."""

@@ -15,6 +15,7 @@ import numpy as np
 from ltdmodel.config import OUTPUT_FUNCTIONS
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling import constraints
+from ltdmodel.modelling.collection import collection_paused
 
 
 def _suggest(name, candidates):
@@ -181,7 +182,8 @@ class Model:
         built without compile()."""
         if "grouped" not in self._cache:
             b = self._grouped_builder
-            self._cache["grouped"] = b() if b is not None else None
+            with collection_paused():  # the pass frees almost nothing (modelling.collection)
+                self._cache["grouped"] = b() if b is not None else None
         return self._cache["grouped"]
 
     def grouped_dae(self):
