@@ -109,11 +109,12 @@ from ltdmodel.components.brakes.loco_brake import LocoBrake
 from ltdmodel.components.brakes.pneumatic.system import (
     CELLS_PER_VEHICLE,
     PIPE_THERMAL,
+    SOLVER_DEFAULTS,
     PneumaticBrakeSystem,
 )
 from ltdmodel.components.data import catalogue as cat
 from ltdmodel.components.draft_gears import registry as gear_registry
-from ltdmodel.components.draft_gears.coupling import Coupling
+from ltdmodel.components.draft_gears.coupling import Coupling, coupling_like
 from ltdmodel.components.train.brake_commands import BrakeCommand, check_commands
 from ltdmodel.components.train.energy import declare_energy_outputs
 from ltdmodel.components.train.equilibrium import EquilibriumStart, static_stroke
@@ -142,8 +143,11 @@ from ltdmodel.components.vehicles.track import Track, TrackForce
 from ltdmodel.components.vehicles.vehicle import Vehicle
 
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.collection import built_without_collection
 from ltdmodel.modelling.component import Component, declared_parameter, der, time
+from ltdmodel.modelling.instances import Prototypes
 from ltdmodel.modelling.smooth import smooth_abs, softplus
+from ltdmodel.modelling.templates import static_key
 
 __all__ = ["ALIASES", "DEFAULTS", "STICK_DAMPING", "TOLERANCES", "Train", "VehicleSpec"]
 
@@ -197,6 +201,7 @@ class Train(Component):
     components.vehicles.replay.HeadServo); its first speed is then ``v0`` and, for a
     position record, its first position ``s0``."""
 
+    @built_without_collection  # nothing it builds is garbage (ltdmodel.modelling.collection)
     def __init__(self, name, vehicles, *, gear="wedge", v0=0.0, track=None, catalogue=None,
                  params=None, efforts=(), schedule=(), s0=0.0, gear_options=None,
                  start="slack", individual=(), brake_commands=None, loco_brake=False,
@@ -234,6 +239,7 @@ class Train(Component):
         self.vehicles, self.couplings, self.brakes, self.locomotives = [], [], [], []
         self.loco_brakes, self.hand_brakes = [], []
         self._units = []  # (front gear data, rear gear data, model) of each coupling
+        self._prototypes = Prototypes()  # vehicles, brakes, couplings of equal arguments
         group_cmds = None
         independent = brake_params[2] if brake_params is not None else None
         for k, t in enumerate(self.types, start=1):
@@ -324,13 +330,6 @@ class Train(Component):
             raise ModelError(f"Train '{name}': the catalogue's pipe_polytropic_exponent {n:g} "
                              f"has no effect with pipe_thermal={thermal!r}: build the train "
                              "with pipe_thermal='polytropic' to use it, or leave it at 1")
-        own = next((t for t in self.types if t.air_brake_modelled and t.brake is not None and (
-            not t.brake.plain_rigging or not t.brake.friction.is_default)), None)
-        if brake == "pneumatic" and own is not None:
-            raise ModelError(f"Train '{name}': vehicle type '{own.name}' has its own rigging "
-                             "efficiency table, return spring or shoe-friction law, which only "
-                             "the calibrated brake takes (the pneumatic cylinder has its own "
-                             "piston spring); use brake='calibrated'")
         if brake == "pneumatic" and not self._locos:  # a rake on its own
             raise ModelError(f"Train '{name}': brake='pneumatic' needs a locomotive "
                              "(its automatic brake valve charges and commands the pipe)")
@@ -539,6 +538,7 @@ class Train(Component):
                 cmds = [c for c in commands_b if c.kind != "independent"]
                 times, reductions, _ = brake_params
             self.pipe = None
+            self.solver_defaults = SOLVER_DEFAULTS
             self.pneumatic = PneumaticBrakeSystem(
                 self, P, val["pipe_pressure"], cmds, times, reductions, s_head,
                 cells=CELLS_PER_VEHICLE if cells_per_vehicle is None else cells_per_vehicle,
@@ -566,8 +566,11 @@ class Train(Component):
     def _vehicle(self, k, t, v0):
         """The rigid body ``veh{k}`` of vehicle k (1-based)."""
         res = t.resistance
-        veh = self.add(Vehicle(f"veh{k}", self.masses[k - 1], v0=v0,
-                               davis=(res.a, res.b, res.c), length=t.length))
+        args = (self.masses[k - 1], v0, (res.a, res.b, res.c), t.length)
+        key = static_key(args)  # None for a shared mass symbol: then built, not bound
+        veh = self.add(self._prototypes.build(
+            None if key is None else ("vehicle", key), f"veh{k}",
+            lambda: Vehicle(f"veh{k}", args[0], v0=v0, davis=args[2], length=args[3])))
         self.vehicles.append(veh)
         return veh
 
@@ -577,19 +580,25 @@ class Train(Component):
         if not (t.air_brake_modelled and t.brake is not None):
             return []
         x = self.offsets[k - 1]
+        # the brakes of one brake type differ only in what they read of the pipe at x
         if self.pneumatic is not None:
             b = self.pneumatic.add_wagon_brake(k, t.brake)
         elif commands_b is not None:
-            b = self.add(ControlValve(
-                f"brk{k}", pipe=self.pipe.pressure(x),
-                mode_emergency=self.pipe.emergency_mode(x),
-                mode_release=self.pipe.release_mode(x), brake=t.brake,
-                **_shared(ControlValve, self.P)))
+            b = self.add(self._prototypes.build(
+                ("control valve", id(t.brake)), f"brk{k}",
+                lambda pipe, emergency, release: ControlValve(
+                    f"brk{k}", pipe=pipe, mode_emergency=emergency, mode_release=release,
+                    brake=t.brake, **_shared(ControlValve, self.P)),
+                arguments=(self.pipe.pressure(x), self.pipe.emergency_mode(x),
+                           self.pipe.release_mode(x))))
         else:
-            b = self.add(BrakeCylinder(
-                f"brk{k}", reduction=self.pipe.local_reduction(x), brake=t.brake,
-                table=(self.brake_data.cylinder_reduction, self.brake_data.cylinder_pressure),
-                **_shared(BrakeCylinder, self.P)))
+            b = self.add(self._prototypes.build(
+                ("brake cylinder", id(t.brake)), f"brk{k}",
+                lambda reduction: BrakeCylinder(
+                    f"brk{k}", reduction=reduction, brake=t.brake, table=(
+                        self.brake_data.cylinder_reduction, self.brake_data.cylinder_pressure),
+                    **_shared(BrakeCylinder, self.P)),
+                arguments=(self.pipe.local_reduction(x),)))
         self.brakes.append(b)
         return [b.flange]
 
@@ -638,10 +647,15 @@ class Train(Component):
         rear = catalogue.draft_gear(self.types[k].draft_gear)
         cls = gear_registry.coupling_model(self._gear, front, rear,
                                            f"Train '{self.name}': coupling {k}")
-        kw = dict(gear_kw)
-        if cls.type_parameters:
-            kw["friction"] = self._laws
-        c = self.add(Coupling(f"cpl{k}", front, rear, model=cls.model, **kw))
+        # every unit between gears of the same types is built from the same arguments
+        def make():
+            kw = dict(gear_kw)
+            if cls.type_parameters:
+                kw["friction"] = self._laws
+            return Coupling(f"cpl{k}", front, rear, model=cls.model, **kw)
+
+        c = self.add(self._prototypes.build((front.name, rear.name, cls.model), f"cpl{k}",
+                                            make, bind=coupling_like))
         self.couplings.append(c)
         self._units.append((front, rear, cls.model))
         self.connect(self.vehicles[k - 1].rear, c.flange_b)

@@ -9,16 +9,20 @@ rows all resolve the first way are compiled exactly as before.
 
 from collections import defaultdict
 from dataclasses import dataclass
+from itertools import chain
 
 import casadi as ca
 
 
 def _signed_var(e, var_of):
     """(index, sign) if e is a variable or its negation, else (None, 0)."""
-    if e.is_symbolic():
+    op = e.op()  # one call where is_symbolic, is_op and dep are one each
+    if op == ca.OP_PARAMETER:
         return var_of(e), 1.0
-    if e.is_op(ca.OP_NEG) and e.dep(0).is_symbolic():
-        return var_of(e.dep(0)), -1.0
+    if op == ca.OP_NEG:
+        d = e.dep(0)
+        if d.op() == ca.OP_PARAMETER:
+            return var_of(d), -1.0
     return None, 0.0
 
 
@@ -53,33 +57,40 @@ def _sum_candidates(r, var_of):
         yield j, -(sk * s) * rest
 
 
-def definition_candidates(r, var_of):
-    """Ways to read ``r == 0`` as ``var = expr``: for r = A - B, A + B, +-var; then, for a
-    longer sum, any of its terms that is a lone variable (built only when asked for: the
-    caller stops at the first candidate it can use)."""
-    yield from _two_term_candidates(r, var_of)
-    yield from _sum_candidates(r, var_of)
-
-
 def _two_term_candidates(r, var_of):
+    """Ways to read ``r == 0`` as ``var = expr`` for r = A - B, A + B or +-var."""
     i, s = _signed_var(r, var_of)
     if i is not None:
         return [(i, ca.SX(0))]
-    if r.is_op(ca.OP_NEG):  # CasADi folds (-a) - b into -(a + b)
+    op = r.op()
+    if op == ca.OP_NEG:  # CasADi folds (-a) - b into -(a + b)
         return _two_term_candidates(r.dep(0), var_of)
-    if r.is_op(ca.OP_SUB) or r.is_op(ca.OP_ADD):
-        sub = r.is_op(ca.OP_SUB)
+    if op == ca.OP_SUB or op == ca.OP_ADD:
+        other_sign = 1.0 if op == ca.OP_SUB else -1.0
+        terms = (r.dep(0), r.dep(1))
         out = []
-        for mine, other, other_sign in ((0, 1, 1.0 if sub else -1.0),
-                                        (1, 0, 1.0 if sub else -1.0)):
-            j, s = _signed_var(r.dep(mine), var_of)
+        for mine, other in ((0, 1), (1, 0)):
+            j, s = _signed_var(terms[mine], var_of)
             if j is not None:
                 # s*var (+/-) other = 0 with A - B: var = B/s ; A + B: var = -B/s
                 # s*var - B = 0 -> var = s*B ;  s*var + B = 0 -> var = -s*B (s = +-1)
-                e = r.dep(other)
+                e = terms[other]
                 out.append((j, e if s * other_sign > 0 else -e))
         return out
     return []
+
+
+def variables_read(exprs, var):
+    """The variable indices (of ``var``) that each of the SX scalars ``exprs`` reads, from
+    one sweep of the dependency pattern of them all instead of a ``symvar`` (a walk and a
+    list of symbols) per expression.  The pattern is structural, every operation reading
+    all its operands: it holds exactly the variables ``symvar`` finds (a call reads what
+    the called function's own pattern says it reads)."""
+    if not exprs:
+        return []
+    sp = ca.jacobian_sparsity(ca.vertcat(*exprs), var.vector).T  # a column per expression
+    colind, row = sp.colind(), sp.row()
+    return [set(row[colind[c]:colind[c + 1]]) for c in range(len(exprs))]
 
 
 @dataclass
@@ -88,7 +99,8 @@ class Definitions:
     expressions with aliases substituted but not each other; ``resolved``: defined index
     -> expression in the unknowns only; ``keep``: rows that stay implicit; ``G`` and
     ``labels``: those rows, definitions substituted; ``reads``: defined index -> the
-    other definitions its expression reads."""
+    other definitions its expression reads; ``Z`` and ``E``: the defined symbols and their
+    resolved expressions as two columns (in ``resolved``'s order)."""
 
     defs: dict
     resolved: dict
@@ -96,6 +108,8 @@ class Definitions:
     G: ca.SX
     labels: list
     reads: dict
+    Z: ca.SX = None
+    E: ca.SX = None
 
 
 def find_definitions(var, al):
@@ -105,13 +119,18 @@ def find_definitions(var, al):
     reads = {}  # unknown index -> the unknowns and others its definition reads
     used = set()
     Rs = al.rows
+    # a row is read as A - B, A + B or +-var first; only if that defines nothing new, as a
+    # longer sum solved for one of its lone-variable terms (built only when asked for)
+    two = [_two_term_candidates(r, var.of) for r in Rs]
+    read_of = iter(variables_read([e for cs in two for _, e in cs], var))
     for k, r in enumerate(Rs):
-        for i, expr in definition_candidates(r, var.of):
+        first = [(i, e, next(read_of)) for i, e in two[k]]
+        for i, expr, read in chain(first, ((i, e, None) for i, e in _sum_candidates(r, var.of))):
             if i is None or i < nS or i in defs or i in al.alias_of:
                 continue
-            # one walk of the expression for both questions (z in expr, what expr reads)
-            read = {var.index.get(s.element_hash()) for s in ca.symvar(expr)}
-            if i in read:
+            if read is None:  # one walk of the expression for both questions below
+                read = {var.index.get(s.element_hash()) for s in ca.symvar(expr)}
+            if i in read:  # z = expr(z) is no definition
                 continue
             defs[i], reads[i] = (expr, k), read
             used.add(k)
@@ -134,34 +153,36 @@ def find_definitions(var, al):
     for i in set(defs) - set(order):  # on a cycle: keep as an implicit equation
         used.discard(defs.pop(i)[1])
     deps = {i: deps[i] & defs.keys() for i in defs}
-    # resolve by repeated vector substitution (casadi.substitute_inplace would be one
-    # sweep but crashes on call nodes, box tables)
+    # resolve depth by depth: a definition reads only definitions of smaller depth, so one
+    # substitution of those (already resolved) resolves its depth, each expression replayed
+    # once (casadi.substitute_inplace would be one sweep but crashes on call nodes, box
+    # tables); every definition is then one node wherever it is read
+    resolved = {}
     if defs:
-        keys = list(defs)
-        Z = ca.vertcat(*[var.syms[i] for i in keys])
-        E = ca.vertcat(*[defs[i][0] for i in keys])
-        for _ in range(substitution_passes(deps)):
-            E = ca.substitute(E, Z, E)
-        resolved = dict(zip(keys, ca.vertsplit(E)))
-    else:
-        resolved = {}
+        depth = chain_depths(deps)
+        Z, E = [], []
+        for d in range(max(depth.values()) + 1):
+            keys = [i for i in defs if depth[i] == d]
+            exprs = ca.vertcat(*[defs[i][0] for i in keys])
+            if d:
+                exprs = ca.substitute(exprs, ca.vertcat(*Z), ca.vertcat(*E))
+            resolved.update(zip(keys, ca.vertsplit(exprs)))
+            Z += [var.syms[i] for i in keys]
+            E += [resolved[i] for i in keys]
+        Z, E = ca.vertcat(*Z), ca.vertcat(*E)
 
     keep = [k for k in range(len(Rs)) if k not in used]
     G = ca.vertcat(*[Rs[k] for k in keep]) if keep else ca.SX(0, 1)
     labels = [al.labels[k] for k in keep]
     if resolved:
         G = ca.substitute(G, Z, E)
-    return Definitions(defs, resolved, keep, G, labels, deps)
+    return Definitions(defs, resolved, keep, G, labels, deps, *((Z, E) if resolved else ()))
 
 
-def substitution_passes(deps):
-    """How many passes ``E = substitute(E, Z, E)`` resolve definitions that read each
-    other (``deps``: definition -> the definitions it reads, acyclic): a pass replaces
-    every definition read by its current expression, so after ``m`` passes an expression
-    reads a definition only at the end of a chain of ``2**m`` reads; the passes stop when
-    none is that long.  Counting them from the graph spares the test
-    ``depends_on(E, Z)`` before each pass (a walk of the whole graph each)."""
-    depth = {}  # definition -> the longest chain of reads from it
+def chain_depths(deps):
+    """Each definition's longest chain of reads (``deps``: definition -> the definitions
+    it reads, acyclic): 0 for one that reads none."""
+    depth = {}
     for start in deps:
         stack = [start]
         while stack:
@@ -172,7 +193,17 @@ def substitution_passes(deps):
                 continue
             stack.pop()
             depth[i] = 1 + max((depth[j] for j in deps[i]), default=-1)
-    longest = max(depth.values(), default=0)
+    return depth
+
+
+def substitution_passes(deps):
+    """How many passes ``E = substitute(E, Z, E)`` resolve definitions that read each
+    other (``deps``: definition -> the definitions it reads, acyclic): a pass replaces
+    every definition read by its current expression, so after ``m`` passes an expression
+    reads a definition only at the end of a chain of ``2**m`` reads; the passes stop when
+    none is that long.  Counting them from the graph spares the test
+    ``depends_on(E, Z)`` before each pass (a walk of the whole graph each)."""
+    longest = max(chain_depths(deps).values(), default=0)
     passes = 0
     while 2 ** passes <= longest:
         passes += 1

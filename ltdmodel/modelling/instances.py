@@ -1,0 +1,253 @@
+"""Instances bound to a prototype: a component built once per structure, its copies by data.
+
+A train's couplings are a handful of structures: every unit between two vehicles of the
+same gear types is built from the same arguments, and building its declarations in
+Python costs about 2.5 ms (each parameter, state, flange, equation, output and
+constraint is one to three CasADi calls at 15-30 us, plus the expression templates'
+calls).  :func:`instance_of` makes such a unit from a built one, the *prototype*: the
+same declarations under another name, on fresh symbols, its expressions (equations,
+outputs, constraints and the SX attributes the component keeps) given by one call of
+one CasADi Function of the prototype's symbols, built once per prototype.  A call of a
+Function on symbols re-creates its operations in its own order with CasADi's
+construction-time simplifications, so the instance's graph is the one its constructor
+would build, operation for operation (ltdmodel.modelling.templates says the same of the
+expression templates; tests/modelling/test_instances.py checks it, and the grouping
+pass's pinned digests of whole trains).
+
+What makes this right is the caller's promise: the instance is what the component's
+constructor would build from the prototype's arguments with only the name changed (its
+parameter values are the prototype's, so its constraints hold as the prototype's did and
+are not checked again).  The prototype must have no children and no connections of its
+own.  Connection checks of its connectors (``check_connection``) are not copied: they
+belong to the caller's wiring and are the caller's to set again.
+"""
+
+import re
+
+import casadi as ca
+
+from ltdmodel.errors import ModelError
+from ltdmodel.modelling.component import (
+    Connector,
+    Constraint,
+    Equation,
+    LazyText,
+    check_name,
+    register,
+)
+from ltdmodel.modelling.templates import building_directly
+
+#: what a Component's own tables are (everything else in its __dict__ is the subclass's)
+_TABLES = ("name", "parent", "_parameters", "_variables", "_flanges", "_outputs",
+           "_children", "_equations", "_constraints", "_connections", "_names")
+
+
+#: this module's own attributes of a prototype
+_OWN = ("_binding", "_placeholders")
+
+
+class _Binding:
+    """The prototype's symbols, the free symbols its expressions read from outside (the
+    time, shared parameters), and the Function from both to its expressions."""
+
+    def __init__(self, proto, arguments=()):
+        own = []
+        for p in proto._parameters.values():
+            own.append(p.symbol)
+        for v in proto._variables.values():
+            own.append(v.symbol)
+            if v.derivative is not None:
+                own.append(v.derivative)
+        self.own = own
+        self.index = {s.element_hash(): i for i, s in enumerate(own)}
+        exprs = []  # in the order bind() reads them back
+        for e in proto._equations:
+            exprs.append(e.residual)
+            if isinstance(e.label, LazyText) and e.label.exprs is not None:
+                exprs.extend(e.label.exprs)
+        exprs += [expr for expr, _, _ in proto._outputs.values()]
+        for c in proto._constraints:
+            exprs += [c.lhs, c.rhs]
+        attributes = []
+        _collect(proto.__dict__, attributes)
+        exprs += attributes
+        own_set = set(self.index) | {a.element_hash() for a in arguments}
+        free = [s for s in ca.symvar(ca.veccat(*exprs)) if s.element_hash() not in own_set]
+        self.free = free
+        self.n_arguments = len(arguments)
+        # on placeholders: a call re-creates an operation only where an input differs
+        # from the function's own symbol, so a function of the prototype's symbols would
+        # hand every instance the prototype's nodes of what reads only free symbols
+        # (``gap / 2`` of a shared gap), a graph its constructor would not build
+        inputs = [ca.SX.sym(f"in{i}") for i in range(len(own) + len(arguments) + len(free))]
+        on_own = ca.Function("prototype", own + list(arguments) + free, exprs)
+        self.function = ca.Function("instance", inputs, on_own.call(inputs))
+        self.prefix = re.compile(r"(?<![\w.])" + re.escape(proto.name) + r"\.")
+        self.names = [_split_name(s, self.prefix) for s in own]
+        self.connector_symbols = {  # connector -> [(attribute, index of its symbol)]
+            fname: [(attr, self.index[v.element_hash()]) for attr, v in vars(fl).items()
+                    if isinstance(v, ca.SX)] for fname, fl in proto._flanges.items()}
+        self.shape = _shape(proto)
+
+
+def _shape(proto):
+    """What a binding was built from, cheaply (a prototype given a declaration or an
+    attribute since gets a new binding)."""
+    return (len(proto._parameters), len(proto._variables), len(proto._equations),
+            len(proto._outputs), len(proto._constraints), len(proto._flanges),
+            len(proto.__dict__) - ("_binding" in proto.__dict__)
+            - ("_placeholders" in proto.__dict__))
+
+
+def _collect(d, out):
+    """The SX values among the subclass's attributes (in tuples, lists and dicts too)."""
+    for key, value in d.items():
+        if key in _TABLES:
+            continue
+        _collect_value(value, out)
+
+
+def _collect_value(value, out):
+    if isinstance(value, ca.SX):
+        out.append(value)
+    elif isinstance(value, (tuple, list)):
+        for v in value:
+            _collect_value(v, out)
+    elif isinstance(value, dict):
+        for v in value.values():
+            _collect_value(v, out)
+
+
+def _split_name(symbol, pattern):
+    """``(head, tail)`` of a symbol's name around its component's name (``der(`` and
+    ``F)`` of ``der(cpl1.F)``)."""
+    m = pattern.search(symbol.name())
+    if m is None:
+        raise ModelError(f"instance_of: symbol '{symbol.name()}' does not carry its "
+                         "component's name")
+    return symbol.name()[:m.start()], symbol.name()[m.end():]
+
+
+def _copied(obj, **changes):
+    """A shallow copy of a declaration (Parameter, Variable) with ``changes``."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    new.__dict__.update(changes)
+    return new
+
+
+def instance_of(proto, name, arguments=()):
+    """A component of ``proto``'s class named ``name``, with ``proto``'s declarations
+    bound to fresh symbols (module docstring); not yet added to a parent.  ``arguments``:
+    for a prototype built on placeholder symbols of its constructor's SX arguments
+    (:meth:`Prototypes.build`), the instance's own (scalars)."""
+    if proto._children or proto._connections:
+        raise ModelError(f"instance_of: {proto._where()} has children or connections of "
+                         "its own; only a leaf component can be a prototype")
+    check_name(name, type(proto).__name__)
+    b = proto.__dict__.get("_binding")
+    if b is None or b.shape != _shape(proto):
+        if proto.__dict__.get("_placeholders"):
+            raise ModelError(f"instance_of: {proto._where()}, a prototype on placeholders, "
+                             "was changed after it was bound")
+        b = proto.__dict__["_binding"] = _Binding(proto)
+    if len(arguments) != b.n_arguments:
+        raise ModelError(f"instance_of: {proto._where()} takes {b.n_arguments} arguments, "
+                         f"got {len(arguments)}")
+    new = object.__new__(type(proto))
+    new.__dict__.update(name=name, parent=None, _children={}, _connections=[],
+                        _names=set(proto._names))
+    dot = name + "."
+    fresh = [ca.SX.sym(head + dot + tail) for head, tail in b.names]
+    values = iter(b.function.call(fresh + list(arguments) + b.free))
+    k = iter(fresh)
+    new._parameters = parameters = {}
+    for pname, p in proto._parameters.items():
+        q = parameters[pname] = _copied(p, symbol=next(k), owner=new)
+        register(q)
+    new._variables = variables = {}
+    for vname, v in proto._variables.items():
+        if v.derivative is None:
+            variables[vname] = _copied(v, symbol=next(k), owner=new)
+        else:
+            w = variables[vname] = _copied(v, symbol=next(k), owner=new, derivative=next(k))
+            register(w)
+    new._equations = equations = []
+    for e in proto._equations:
+        residual = next(values)
+        label = e.label
+        if isinstance(label, LazyText):
+            if label.exprs is not None:
+                label = label.like(tuple(next(values) for _ in label.exprs))
+            else:
+                label = LazyText(lambda t=label: b.prefix.sub(dot, str(t)))
+        equations.append(Equation(residual, label, new))
+    new._outputs = {oname: (next(values), unit, description)
+                    for oname, (_, unit, description) in proto._outputs.items()}
+    new._constraints = [Constraint(next(values), next(values), c.strict, c.text, c.reason,
+                                   new) for c in proto._constraints]
+    mapped = {}  # id(prototype's connector) -> the instance's
+    new._flanges = {}
+    for fname, fl in proto._flanges.items():
+        g = object.__new__(type(fl))
+        g.__dict__.update(fl.__dict__)
+        g.owner = new
+        g.__dict__.pop("check_connection", None)
+        for attr, i in b.connector_symbols[fname]:
+            g.__dict__[attr] = fresh[i]
+        new._flanges[fname] = g
+        mapped[id(fl)] = g
+    for key, value in proto.__dict__.items():
+        if key not in _TABLES and key not in _OWN:
+            new.__dict__[key] = _rebound(value, values, mapped)
+    return new
+
+
+class Prototypes:
+    """The components of one build bound to prototypes: :meth:`build` builds the first
+    component of a key and binds the others to it (the caller's key says "built from the
+    same arguments"; None: always built)."""
+
+    def __init__(self):
+        self._first = {}
+
+    def build(self, key, name, make, bind=instance_of, arguments=()):
+        """``make()`` for the first ``key`` (or a None key, or inside
+        ``direct_building()``), else ``bind(prototype, name)``.
+
+        With ``arguments`` (SX scalars that differ between the instances, such as each
+        brake's local pipe reduction: the key holds the rest), ``make`` takes them as
+        positional arguments; the prototype is then built once on placeholder symbols,
+        kept out of the model, and every component of the key is bound to it with its
+        own ``arguments``."""
+        if key is None or building_directly() or not all(
+                isinstance(a, ca.SX) and a.is_scalar() and not a.is_constant()
+                for a in arguments):  # a constant argument is built as its constructor would
+            return make(*arguments)
+        proto = self._first.get(key)
+        if not arguments:
+            if proto is None:
+                proto = self._first[key] = make()
+                return proto
+            return bind(proto, name)
+        if proto is None:
+            placeholders = [ca.SX.sym(f"argument{i}") for i in range(len(arguments))]
+            proto = self._first[key] = make(*placeholders)
+            proto.__dict__["_binding"] = _Binding(proto, placeholders)
+            proto.__dict__["_placeholders"] = placeholders  # alive as long as it is
+        return instance_of(proto, name, arguments)
+
+
+def _rebound(value, values, mapped):
+    """An attribute of the instance: SX values from the Function's outputs (in
+    :func:`_collect`'s order), the prototype's connectors by the instance's, containers
+    rebuilt, anything else (numbers, arrays, functions, data) shared."""
+    if isinstance(value, ca.SX):
+        return next(values)
+    if isinstance(value, Connector):
+        return mapped.get(id(value), value)
+    if isinstance(value, (tuple, list)):
+        return type(value)(_rebound(v, values, mapped) for v in value)
+    if isinstance(value, dict):
+        return {k: _rebound(v, values, mapped) for k, v in value.items()}
+    return value
