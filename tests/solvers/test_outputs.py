@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import math
+import os
 from decimal import Decimal
 
 import casadi as ca
@@ -318,26 +319,47 @@ def test_numpy_values_unlike_the_vms_are_not_used(run, monkeypatch):
         "VM", "the numpy program's values differ from the VM's")
 
 
-def test_the_summary_evaluates_everything_it_reads_in_one_pass(run, monkeypatch):
+def test_the_summary_makes_one_pass_over_the_run(run, monkeypatch):
+    """Everything the summary reads over every time in one chunked pass (Selection.reduce),
+    none by Result.evaluate; the brake pipes only from the first brake command on, until
+    each has dropped; and its parts on their own give what they give in the summary."""
     from ltdmodel.components.train.energy import energy_MJ
+    from ltdmodel.components.train.lateral import lateral_summary
     from ltdmodel.components.train.outputs import brake_timing
     from ltdmodel.components.train.run import summarise
 
     train, res = run
     fresh = ltd.simulate(res.model, res.t, reltol=1e-4, abstol=1e-5)
-    passes = []
+    passes, evaluated, pipe_times = [], [], []
+    reduce, chunks = Selection.reduce, Selection.chunks
     evaluate = type(fresh).evaluate
-    monkeypatch.setattr(type(fresh), "evaluate",
-                        lambda self, names, chunk=None: passes.append(list(names))
-                        or evaluate(self, names, chunk))
+
+    def counted_chunks(self, res, start=0, stop=None):
+        for a, b, Y in chunks(self, res, start, stop):
+            if "brk2.reduction" in self.names:
+                pipe_times.extend(range(a, b))
+            yield a, b, Y
+
+    monkeypatch.setattr(Selection, "reduce", lambda self, *a, **k: passes.append(
+        list(self.names)) or reduce(self, *a, **k))
+    monkeypatch.setattr(Selection, "chunks", counted_chunks)
+    monkeypatch.setattr(type(fresh), "evaluate", lambda self, names, chunk=None: evaluated
+                        .append(list(names)) or evaluate(self, names, chunk))
     summary = summarise(train, fresh)
-    assert len(passes) == 1 and {"brk2.reduction", "power_draft_gears"} <= set(passes[0])
+    assert len(passes) == 1 and "power_draft_gears" in passes[0] and evaluated == []
+    # the pipes at the first time, then from the brake command until the last valve's
+    # pipe is PIPE_DROP down, not to the end of the run
+    t0, last = fresh.param("t_brake"), max(summary["pipe_drop_time_s"])
+    assert pipe_times[0] == 0 and pipe_times[1] == np.searchsorted(fresh.t, t0)
+    assert max(pipe_times) < fresh.t.size - 1 and fresh.t[max(pipe_times)] >= t0 + last
     # the parts given the rows give what they compute on their own
     monkeypatch.undo()
     alone = ltd.simulate(res.model, res.t, reltol=1e-4, abstol=1e-5)
     timing = brake_timing(train, alone)
     assert {k: summary[k] for k in timing} == timing
     assert summary["energy_MJ"] == energy_MJ(alone)
+    lateral, _ = lateral_summary(train, alone)
+    assert {k: summary[k] for k in lateral} == lateral
 
 
 def test_a_csv_made_by_two_processes_is_the_same_file(run, tmp_path):
@@ -503,3 +525,70 @@ def test_the_program_cache_off_writes_nothing_and_keeps_the_newest(run, codegen_
         outputs.cached_program(f)
         paths.append(outputs.program_path(f))
     assert sorted((codegen_cache / "programs").iterdir()) == sorted(paths[-2:])
+
+
+def test_peaks_chunk_by_chunk_are_numpys_argmax_of_the_whole_rows():
+    from ltdmodel.components.train.outputs import Peaks
+
+    rng = np.random.default_rng(3)
+    A = np.round(rng.normal(size=(5, 40)), 1)  # ties within and across chunks
+    A[1, [3, 30]] = 9.0  # the same largest value twice: the first time is the one
+    A[2, 25], A[2, 35] = np.nan, np.inf  # a NaN counts as the largest, as in np.argmax
+    A[3, 17:] = A[3].max() + 1.0  # a plateau starting inside a chunk
+    A[4] = -np.abs(A[4])  # magnitudes: largest |value| of a negative row
+    for magnitude in (False, True):
+        whole = np.abs(A) if magnitude else A
+        for cuts in ([0, 40], [0, 7, 17, 18, 30, 40], list(range(41))):
+            peaks = Peaks(magnitude)
+            for a, b in zip(cuts, cuts[1:]):
+                peaks.add(a, A[:, a:b])
+            np.testing.assert_array_equal(peaks.value, whole.max(axis=1))
+            np.testing.assert_array_equal(peaks.index, np.argmax(whole, axis=1))
+            # split in two and merged, as two processes give them
+            first, later = Peaks(magnitude), Peaks(magnitude)
+            first.add(0, A[:, :18])
+            later.add(18, A[:, 18:])
+            assert np.array_equal(first.merge(later).index, np.argmax(whole, axis=1))
+        finite = np.where(np.isnan(whole), 0.0, whole)
+        peaks = Peaks(magnitude)
+        peaks.add(0, np.where(np.isnan(A), 0.0, A)[:, :9])
+        peaks.add(9, np.where(np.isnan(A), 0.0, A)[:, 9:])
+        assert peaks.argmax() == np.unravel_index(np.argmax(finite), finite.shape)
+
+
+class _ReductionWithPid:
+    """A summary's Reduction that says which process made it (a top-level class: a
+    forked child sends it back pickled)."""
+
+    def __init__(self, *args):
+        from ltdmodel.components.train.outputs import Reduction
+
+        self.inner = Reduction(*args)
+        self.pids = {os.getpid()}
+
+    def add(self, a, b, Y):
+        self.inner.add(a, b, Y)
+
+    def merge(self, later):
+        self.inner.merge(later.inner)
+        self.pids |= later.pids
+        return self
+
+
+def test_a_reduction_in_two_processes_is_the_one_in_one(run):
+    train, res = run
+    names = train.coupling_force_names() + ["power_traction", "veh1.v"]
+    peaks = {"peak": (names, False), "magnitude": (names, True)}
+    Y = Selection(res.model, names, backend="VM").evaluate(res)
+    # the later half merged by concatenation, or in place (room up to the run's end)
+    for workers, stop in ((1, None), (2, None), (2, res.t.size)):
+        sel = Selection(res.model, names, chunk=17, backend="numpy")
+        got = sel.reduce(res, lambda a, b, stop=stop: _ReductionWithPid(
+            names, names[:2], peaks, a, b, stop), workers=workers)
+        assert len(got.pids) == workers  # two: the second half by a forked child
+        r = got.inner
+        assert np.array_equal(r.kept, Y[:2]) and list(r.rows) == names[:2]
+        np.testing.assert_array_equal(r.peaks["peak"].value, Y.max(axis=1))
+        np.testing.assert_array_equal(r.peaks["peak"].index, Y.argmax(axis=1))
+        np.testing.assert_array_equal(r.peaks["magnitude"].value, np.abs(Y).max(axis=1))
+        assert r.peaks["peak"].argmax() == np.unravel_index(np.argmax(Y), Y.shape)
