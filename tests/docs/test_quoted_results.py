@@ -473,3 +473,13 @@ def test_the_summary_alone_quoted_is_the_committed_run():
             f"{n['energy powers']:,}, the wheel L/V {n['wheel L/V']:,}, the lateral coupler "
             f"forces {n['lateral coupler forces']:,}") in doc
     assert f"the brake pipes' {n['brake pipes']:,}" in doc
+
+
+def test_the_second_pneumatic_benchmark_run_quoted_is_its_file():
+    """The "Cost" paragraph's second run of bench_pneumatic.py (bench_pneumatic_run2.json)."""
+    bench = json.loads((ROOT / "benchmarks" / "results" / "bench_pneumatic_run2.json")
+                       .read_text())
+    s = {x["study"]: x for x in bench["summary"]}["emergency-braking"]
+    doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    assert (f"`benchmarks/results/bench_pneumatic_run2.json`: {s['ratio_to_calibrated']:.2f}x, "
+            f"{s['real_time_factor']:.1f}x real time)") in doc
