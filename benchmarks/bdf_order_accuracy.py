@@ -38,6 +38,7 @@ from ltdmodel.components.train.spec import TOLERANCES  # noqa: E402
 from ltdmodel.studies.rigs import analyse  # noqa: E402
 
 import ltdmodel as ltd  # noqa: E402
+from benchmarks.docs_block import replace_block  # noqa: E402
 
 DT = 0.05  # s: the validated runs' grid
 TIGHTER = 100.0
@@ -103,10 +104,7 @@ def render(files=FILES):
 
 
 def write_docs():
-    doc = DOC.read_text()
-    head, rest = doc.split(BEGIN)
-    _, tail = rest.split(END)
-    DOC.write_text(head + BEGIN + "\n" + render() + "\n" + END + tail)
+    replace_block(DOC, BEGIN, END, render())
 
 
 def main():

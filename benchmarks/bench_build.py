@@ -31,6 +31,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.docs_block import replace_block
+
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results" / "bench_build"
 #: case -> (gear, wagons or None for the consist's 210, locomotives)
@@ -226,11 +228,7 @@ def render(results):
 
 def write_docs(path):
     """Replace the block between BEGIN and END in docs/architecture.md by ``render``."""
-    results = json.loads(Path(path).read_text())
-    text = DOC.read_text()
-    head, rest = text.split(BEGIN)
-    _, tail = rest.split(END)
-    DOC.write_text(head + BEGIN + "\n" + render(results) + "\n" + END + tail)
+    replace_block(DOC, BEGIN, END, render(json.loads(Path(path).read_text())))
 
 
 def main(argv=None):

@@ -21,6 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from benchmarks.docs_block import replace_block
+
 ROOT = Path(__file__).parents[1]
 OUT = ROOT / "benchmarks" / "results" / "pneumatic_default_samples.json"
 #: consist (studies/consists/NAME.toml) and the length of its run (s, its file's comment)
@@ -53,11 +55,7 @@ def render(data):
 
 
 def write_docs():
-    doc = DOC.read_text()
-    head, rest = doc.split(BEGIN)
-    _, tail = rest.split(END)
-    DOC.write_text(head + BEGIN + "\n" + render(json.loads(OUT.read_text())) + "\n" + END
-                   + tail)
+    replace_block(DOC, BEGIN, END, render(json.loads(OUT.read_text())))
 
 
 def one(name, t_end, brake):

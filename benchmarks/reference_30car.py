@@ -34,6 +34,8 @@ from ltdmodel.components.train.outputs import brake_timing
 from ltdmodel.components.train.train import Train
 from ltdmodel.studies.rigs import run_braking
 
+from benchmarks.docs_block import replace_block
+
 ROOT = Path(__file__).parents[1]
 OUT = ROOT / "docs" / "results" / "reference_30car.json"
 DOC = ROOT / "docs" / "validation.md"
@@ -124,11 +126,7 @@ def render(results):
 
 
 def write_docs():
-    doc = DOC.read_text()
-    head, rest = doc.split(BEGIN)
-    _, tail = rest.split(END)
-    DOC.write_text(head + BEGIN + "\n" + render(json.loads(OUT.read_text())) + "\n" + END
-                   + tail)
+    replace_block(DOC, BEGIN, END, render(json.loads(OUT.read_text())))
 
 
 def main():
