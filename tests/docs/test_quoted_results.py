@@ -483,3 +483,15 @@ def test_the_second_pneumatic_benchmark_run_quoted_is_its_file():
     doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
     assert (f"`benchmarks/results/bench_pneumatic_run2.json`: {s['ratio_to_calibrated']:.2f}x, "
             f"{s['real_time_factor']:.1f}x real time)") in doc
+
+
+def test_the_grid_memory_quoted_is_the_committed_run():
+    """docs/architecture.md's "What the grid itself costs" (casadi_grid_memory.json): the
+    integrator's construction costs about twice the trajectory, as a dense pattern does."""
+    rows = json.loads((ROOT / "benchmarks" / "results" / "casadi_grid_memory.json")
+                      .read_text())["rows"]
+    doc = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
+    for r in rows:
+        assert f"{r['integrator_n_times_MB']:.0f} MB against" in doc
+        assert 1.8 < r["integrator_n_times_MB"] / r["trajectory_MB"] < 2.2
+        assert abs(r["dense_pattern_MB"] / r["integrator_n_times_MB"] - 1) < 0.05
