@@ -15,6 +15,7 @@ import pytest
 
 import ltdmodel as ltd
 from ltdmodel.cli.ltd import main
+from ltdmodel.solvers.forked import can_fork
 from ltdmodel.solvers.outputs import Selection
 
 
@@ -585,7 +586,9 @@ def test_a_reduction_in_two_processes_is_the_one_in_one(run):
         sel = Selection(res.model, names, chunk=17, backend="numpy")
         got = sel.reduce(res, lambda a, b, stop=stop: _ReductionWithPid(
             names, names[:2], peaks, a, b, stop), workers=workers)
-        assert len(got.pids) == workers  # two: the second half by a forked child
+        # two: the second half by a forked child, when this process may fork (pytest's may
+        # hold other threads: then both halves are reduced here and merged the same way)
+        assert len(got.pids) == (workers if can_fork() else 1)
         r = got.inner
         assert np.array_equal(r.kept, Y[:2]) and list(r.rows) == names[:2]
         np.testing.assert_array_equal(r.peaks["peak"].value, Y.max(axis=1))
