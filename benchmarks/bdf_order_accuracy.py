@@ -7,8 +7,8 @@ Usage: PYTHONPATH=. python benchmarks/bdf_order_accuracy.py [--cases emergency,f
 Each case (benchmarks/plot_pneumatic.build: the 212-vehicle 1+1 train, wedge gear, the
 heat-transfer pipe) is compiled once and run on the validated 50 ms grid:
 
-* ``order 5``: the validated tolerances (components.train.spec.TOLERANCES), IDAS's default
-  maximum order 5;
+* ``order 5``: the studies' settings (studies.rigs.TOLERANCES: the validated tolerances and
+  IDAS's first step, 1e-4 s), IDAS's default maximum order 5;
 * ``order 2``: the same with ``max_multistep_order`` 2;
 * ``reference``: reltol and abstol 100x tighter, order 5 (and ``reference order 2``, the
   same at order 2, to show the reference does not depend on the order).
@@ -34,8 +34,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import numpy as np  # noqa: E402
 import plot_pneumatic  # noqa: E402
 from ltdmodel.components.train.outputs import brake_timing  # noqa: E402
-from ltdmodel.components.train.spec import TOLERANCES  # noqa: E402
-from ltdmodel.studies.rigs import analyse  # noqa: E402
+from ltdmodel.studies.rigs import TOLERANCES, analyse  # noqa: E402
 
 import ltdmodel as ltd  # noqa: E402
 from benchmarks.docs_block import replace_block  # noqa: E402
@@ -45,7 +44,10 @@ TIGHTER = 100.0
 
 
 def settings():
-    tight = {k: v / TIGHTER for k, v in TOLERANCES.items()}
+    """The studies' settings (studies.rigs.TOLERANCES: the train tolerances and IDAS's first
+    step) at orders 5 and 2, and the reference: reltol and abstol TIGHTER times smaller."""
+    tight = {**TOLERANCES, "reltol": TOLERANCES["reltol"] / TIGHTER,
+             "abstol": TOLERANCES["abstol"] / TIGHTER}
     return {"order 5": {**TOLERANCES, "max_multistep_order": 5},
             "order 2": {**TOLERANCES, "max_multistep_order": 2},
             "reference": {**tight, "max_multistep_order": 5},

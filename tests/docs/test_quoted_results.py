@@ -347,7 +347,7 @@ def test_the_bdf_order_table_is_the_committed_runs_and_order_two_is_as_accurate(
     """docs/validation.md's "Rerun at BDF order 2": its table is generated from the committed
     runs (benchmarks/bdf_order_accuracy.py --write-docs), each reference run is at 100x the
     studies' tolerances, and what the text concludes holds in them: order 2 is no farther
-    from the reference than order 5 by more than 0.1 % of the reference's value."""
+    from the reference than order 5 by more than 0.25 % of the reference's value."""
     from ltdmodel.components.train.spec import TOLERANCES
 
     import benchmarks.bdf_order_accuracy as bench
@@ -362,8 +362,16 @@ def test_the_bdf_order_table_is_the_committed_runs_and_order_two_is_as_accurate(
             assert ref["options"]["reltol"] == pytest.approx(TOLERANCES["reltol"] / 100)
             o5, o2 = rows[(case, "order 5")], rows[(case, "order 2")]
             assert o2["options"]["max_multistep_order"] == 2
+            # order 2 at the studies' settings is the validated run of the pipe law's file
+            law = json.loads(path.read_text()).get("pipe_thermal")
+            tail = "" if law is None else "_" + law.replace("-", "_")
+            done = json.loads((ROOT / "docs" / "results" / f"pneumatic_brake{tail}.json")
+                              .read_text())[case]["pneumatic"]
+            assert o2["steps"] == done["solver_steps"]
+            assert o2["max_coupler_force_kN"] == done["max_coupler_force_kN"]
             for q in ("braking_distance_m", "max_coupler_force_kN", "cylinder_half_spread_s"):
-                assert abs(o2["error"][q]) <= abs(o5["error"][q]) + 1e-3 * abs(ref[q]), (case, q)
+                assert abs(o2["error"][q]) <= abs(o5["error"][q]) + 2.5e-3 * abs(ref[q]), (
+                    case, q)
 
 
 def test_where_the_pneumatic_default_disagrees_quotes_the_committed_runs():

@@ -67,7 +67,7 @@ PIPE_THERMAL = "heat-transfer"
 #: the pipe's acoustic modes are weakly damped (the emptied pipe rings in an emergency):
 #: at orders up to 5 the emergency's step count was bimodal, about 15,500 or 17,600 steps
 #: by rounding, at order 2 16,700-17,000 at four starting speeds and the run 16-25 % cheaper;
-#: against a run at 100x tighter tolerances its errors are as small as order 5's
+#: against a run at 100x tighter tolerances its errors are order 5's within 0.25 % of the value
 #: (benchmarks/results/bdf_order_accuracy.txt, docs/validation.md "Rerun at BDF order 2")
 SOLVER_DEFAULTS = types.MappingProxyType({"max_multistep_order": 2})
 #: m^3: the head's closed front hose (the dead end before the first segment)
