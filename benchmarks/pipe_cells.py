@@ -4,11 +4,15 @@ per vehicle (heat-transfer default), in one process: results (Table 3 distance a
 emergency wave) and cost (IDAS steps, process CPU time).  Measurement only; writes
 benchmarks/results/pipe_cells.json.
 
-    PYTHONPATH=. python benchmarks/pipe_cells.py
+    PYTHONPATH=. python benchmarks/pipe_cells.py [OUT.json]
+
+(the committed pipe_cells.json is of IDAS's orders up to 5, before the pneumatic brake's
+BDF order 2; pipe_cells_order2.json the same at order 2, the solver default since)
 """
 
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -16,7 +20,7 @@ from ltdmodel.components.brakes.pneumatic.system import CELLS_PER_VEHICLE
 
 import benchmarks.plot_pneumatic as pp
 
-OUT = Path("benchmarks/results/pipe_cells.json")
+OUT = Path(sys.argv[1] if len(sys.argv) > 1 else "benchmarks/results/pipe_cells.json")
 
 
 def main():

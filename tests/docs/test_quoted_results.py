@@ -503,3 +503,21 @@ def test_the_grid_memory_quoted_is_the_committed_run():
         assert f"{r['integrator_n_times_MB']:.0f} MB against" in doc
         assert 1.8 < r["integrator_n_times_MB"] / r["trajectory_MB"] < 2.2
         assert abs(r["dense_pattern_MB"] / r["integrator_n_times_MB"] - 1) < 0.05
+
+
+def test_one_pipe_cell_at_order_two_quoted_is_its_run():
+    """The "Cost" paragraph's next lever: one pipe cell per vehicle at BDF order 2
+    (benchmarks/pipe_cells.py benchmarks/results/pipe_cells_order2.json)."""
+    runs = json.loads((ROOT / "benchmarks" / "results" / "pipe_cells_order2.json")
+                      .read_text())["runs"]
+    d = {(r["cells_per_vehicle"], r["case"]): r for r in runs}
+    one, two = d[(1, "emergency")], d[(2, "emergency")]
+    doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    cpu = round(100 * (1 - one["integration_cpu_s"] / two["integration_cpu_s"]))
+    force = 100 * (one["max_coupler_force_kN"] / two["max_coupler_force_kN"] - 1)
+    assert (f"the emergency's integration {one['integration_s']:.1f} against "
+            f"{two['integration_s']:.1f} s on the wall clock, {cpu} % less CPU time, its "
+            f"largest force {force:+.1f} %") in doc
+    # the two-cell run is the validated emergency at order 2
+    done = json.loads((ROOT / "docs" / "results" / "pneumatic_brake.json").read_text())
+    assert two["solver_steps"] == done["emergency"]["pneumatic"]["solver_steps"]
