@@ -37,7 +37,7 @@ from ltdmodel.components.train.outputs import brake_timing  # noqa: E402
 from ltdmodel.studies.rigs import TOLERANCES, analyse  # noqa: E402
 
 import ltdmodel as ltd  # noqa: E402
-from benchmarks.docs_block import replace_block  # noqa: E402
+from benchmarks.reporting import replace_block  # noqa: E402
 
 DT = 0.05  # s: the validated runs' grid
 TIGHTER = 100.0

@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.docs_block import replace_block
+from benchmarks.reporting import replace_block, write_results
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results" / "bench_build"
@@ -309,10 +309,7 @@ def main(argv=None):
                   f"{'met' if r['peak_MB'] <= 2048 else 'NOT met'}; distance "
                   f"{r['distance_m']} m, peak {r['peak_kN']} kN (load {r['load']} at its start)"]
     print("\n".join(lines[-(len(results) * 3 + 2):]), flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")
-    print(f"written {args.out}.txt, .json")
+    write_results(args.out, lines, results)
 
 
 if __name__ == "__main__":

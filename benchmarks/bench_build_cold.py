@@ -37,6 +37,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.reporting import write_results
+
 try:
     import bench_build
 except ImportError:  # imported as benchmarks.bench_build_cold (tests/docs)
@@ -485,10 +487,7 @@ def main(argv=None):
         results["profile"] = text
         say(f"\n{case}: cProfile of the Python phases (train, passes, key, grouping)")
         say(text)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")
-    print(f"written {args.out}.txt, .json")
+    write_results(args.out, lines, results)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ the start and the end of each case; read the ratios, not the times.  Not a test.
 import argparse
 import hashlib
 import importlib
-import json
 import os
 import statistics
 import subprocess
@@ -27,6 +26,8 @@ import sys
 import time
 import types
 from pathlib import Path
+
+from benchmarks.reporting import write_results
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # this tree's ltdmodel, not an installed one
@@ -158,10 +159,7 @@ def main(argv=None):
         results[case] = one_case(case, args.repeats)
         lines += report(case, results[case])
         print("\n".join(report(case, results[case])), flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")
-    print(f"written {args.out}.txt, .json")
+    write_results(args.out, lines, results)
 
 
 if __name__ == "__main__":

@@ -230,8 +230,7 @@ def phases(tmp):
     import numpy as np
     from ltdmodel.components.train import run as runner
     from ltdmodel.components.train.energy import energy_output_names
-    from ltdmodel.components.train.lateral import lateral_names
-    from ltdmodel.components.train.outputs import brake_timing_names
+    from ltdmodel.components.train.lateral import lateral_peaks
 
     from ltdmodel.solvers import outputs
     from ltdmodel.solvers.forked import in_forks
@@ -239,10 +238,11 @@ def phases(tmp):
 
     train = runner.consist_train(A)
     res = train.simulate(1100.0, dt=0.05)
-    n = train.n_vehicles
+    # the names of the summary's one chunked pass (components.train.run.summarise: the
+    # states it reads are rows of the trajectory, the pipes' drop times a pass of their own)
     names = list(dict.fromkeys(
-        ["s_head"] + [f"veh{k}.v" for k in range(1, n + 1)] + train.coupling_force_names()
-        + energy_output_names() + lateral_names(train) + brake_timing_names(train, res)))
+        train.coupling_force_names() + energy_output_names()
+        + [m for ms, _ in lateral_peaks(train).values() for m in ms]))
     out = {"integration_s": res.wall_time, "names": len(names), "load": os.getloadavg()}
     # the program built (as the first run of a model) and loaded from the disk cache (as
     # the next); each evaluation in one process (workers=1), the program new to it

@@ -194,11 +194,11 @@ def main(argv=None):
                          f"passes {min(spent):.2f}-{max(spent):.2f} s of wall time, "
                          f"{min(full)}-{max(full)} of them full (generation 2)")
     print("\n".join(lines[-3 * len(args.cases) - 1:]), flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
-    args.out.with_suffix(".json").write_text(json.dumps(
-        {"against": args.against, "rows": rows, "summary": summary}, indent=1) + "\n")
-    print(f"written {args.out}.txt, .json")
+    # imported here, not at the top: the children run this file with another tree on
+    # PYTHONPATH, which need not have it
+    from benchmarks.reporting import write_results
+
+    write_results(args.out, lines, {"against": args.against, "rows": rows, "summary": summary})
 
 
 if __name__ == "__main__":

@@ -156,10 +156,11 @@ def main(argv=None):
     results["summary"] = summary
     lines += ["", table(results)]
     print("\n".join(lines))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".txt").write_text("\n".join(lines) + "\n")
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")
-    print(f"written {args.out}.txt, .json")
+    # imported here, not at the top: the children run this file with another tree on
+    # PYTHONPATH, which need not have it
+    from benchmarks.reporting import write_results
+
+    write_results(args.out, lines, results)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks.docs_block import replace_block
+from benchmarks.reporting import replace_block
 
 ROOT = Path(__file__).parents[1]
 OUT = ROOT / "benchmarks" / "results" / "pneumatic_default_samples.json"

@@ -34,7 +34,7 @@ from ltdmodel.components.train.outputs import brake_timing
 from ltdmodel.components.train.train import Train
 from ltdmodel.studies.rigs import run_braking
 
-from benchmarks.docs_block import replace_block
+from benchmarks.reporting import replace_block
 
 ROOT = Path(__file__).parents[1]
 OUT = ROOT / "docs" / "results" / "reference_30car.json"

@@ -19,8 +19,6 @@ The paper gives neither the grade nor the speed nor the locomotive effort; assum
   tension positive.
 """
 
-import time
-
 import ltdmodel.studies
 import numpy as np
 from ltdmodel.components.data.consist import load_consist
@@ -73,10 +71,8 @@ def run(args):
     options = (args.gear, getattr(args, "tables", "softplus"),
                getattr(args, "brake", "calibrated"))
     # the train's record and compiled model, from the model cache on a warm run
-    tb = time.perf_counter()
-    train, model, _ = built(("cycle-braking", *options), lambda: build(*options),
-                            (ltdmodel.studies,))
-    build_s = time.perf_counter() - tb
+    train, model, build_s = built(("cycle-braking", *options), lambda: build(*options),
+                                  (ltdmodel.studies,))
     t = np.linspace(0.0, T_END, int(round(T_END / DT)) + 1)  # full-braking's sampling
     res = ltd.simulate(model, t, **TOLERANCES)
     k = train.wagon_number.index(WAGON)  # 0-based vehicle index

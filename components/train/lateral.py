@@ -87,14 +87,6 @@ def _declared(train):
     return getattr(train, "lateral", None) or {"coupler": [], "LV": []}
 
 
-def lateral_names(train):
-    """The lateral outputs :func:`lateral_summary` reads (the lateral coupler forces and
-    the wheel L/V) and the track positions of the vehicles with an L/V."""
-    lateral = _declared(train)
-    return ([n for _, n in lateral["coupler"]] + [n for _, n in lateral["LV"]]
-            + [f"trk{k}.s" for k, _ in lateral["LV"]])
-
-
 def lateral_peaks(train):
     """What :func:`lateral_summary` reads, as peaks of a summary's pass
     (components.train.outputs.Reduction): the largest wheel L/V ("LV") and the largest

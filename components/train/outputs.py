@@ -47,12 +47,6 @@ def series(res, names, values=None):
     return res.evaluate(names)
 
 
-def evaluated(res, names):
-    """name -> row of ``names`` over res.t, from one evaluation of them all."""
-    names = list(dict.fromkeys(names))
-    return dict(zip(names, res.evaluate(names)))
-
-
 def state_rows(res, names):
     """name -> row of ``names`` over res.t: a state's the trajectory's own row (a view: no
     copy of it), any other name's from one evaluation of the others."""
@@ -444,16 +438,6 @@ def _first_crossing(t, y, level, t0):
         return float(t[i])
     y0, y1 = y[i - 1], y[i]
     return float(t[i - 1] + (level - y0) / (y1 - y0) * (t[i] - t[i - 1]))
-
-
-def brake_timing_names(train, res):
-    """The names :func:`brake_timing` reads: per brake its pipe pressure (``.pipe``) or,
-    for the single application of the calibrated brake, its local reduction
-    (``.reduction``), and its cylinder pressure (``.p``)."""
-    names = []
-    for b in train.brakes:
-        names += [_pipe_name(b, res), f"{b.name}.p"]
-    return names
 
 
 def _pipe_name(brake, res):

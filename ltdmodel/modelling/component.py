@@ -69,8 +69,8 @@ def check_name(name, kind):
 
 
 def register(declaration):
-    """Index a Parameter or a state's Variable by its symbol, as its declaration does
-    (for der() and shared parameters; ltdmodel.modelling.instances declares by copy)."""
+    """Index a Parameter or a state's Variable by its symbol (for der() and shared
+    parameters): by the declarations here and by ltdmodel.modelling.instances's copies."""
     table = _PARAMETERS if isinstance(declaration, Parameter) else _STATES
     table[declaration.symbol.element_hash()] = declaration
 
@@ -352,7 +352,7 @@ class Component:
                       lower, upper, self, lower_open=positive)
         p.check(value, self._where())
         self._parameters[name] = p
-        _PARAMETERS[p.symbol.element_hash()] = p
+        register(p)
         return p.symbol
 
     def state(self, name, start, unit, description, nominal=1.0):
@@ -362,7 +362,7 @@ class Component:
         v = Variable(name, sym, "state", float(start), unit, description, float(nominal), self,
                      ca.SX.sym(f"der({self.name}.{name})"))
         self._variables[name] = v
-        _STATES[sym.element_hash()] = v
+        register(v)
         return sym
 
     def algebraic(self, name, start, unit, description):
