@@ -28,6 +28,7 @@ import casadi as ca
 
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling.component import (
+    Component,
     Connector,
     Constraint,
     Equation,
@@ -47,30 +48,39 @@ _OWN = ("_binding", "_placeholders")
 
 
 class _Binding:
-    """The prototype's symbols, the free symbols its expressions read from outside (the
-    time, shared parameters), and the Function from both to its expressions."""
+    """The prototype's symbols (its own and its descendants', depth first), the free
+    symbols its expressions read from outside (the time, shared parameters), and the
+    Function from both to its expressions."""
 
     def __init__(self, proto, arguments=()):
-        own = []
-        for p in proto._parameters.values():
-            own.append(p.symbol)
-        for v in proto._variables.values():
-            own.append(v.symbol)
-            if v.derivative is not None:
-                own.append(v.derivative)
-        self.own = own
+        self.nodes = nodes = list(proto.walk())  # the prototype and its descendants
+        own, names = [], []
+        prefix = re.compile(r"(?<![\w.])" + re.escape(proto.name) + r"\.")
+        for node in nodes:
+            mine = []
+            for p in node._parameters.values():
+                mine.append(p.symbol)
+            for v in node._variables.values():
+                mine.append(v.symbol)
+                if v.derivative is not None:
+                    mine.append(v.derivative)
+            own += mine
+            # a descendant's symbols carry its own name, which an instance keeps
+            names += ([_split_name(s, prefix) for s in mine] if node is proto
+                      else [s.name() for s in mine])
+        self.own, self.names, self.prefix = own, names, prefix
         self.index = {s.element_hash(): i for i, s in enumerate(own)}
-        exprs = []  # in the order bind() reads them back
-        for e in proto._equations:
-            exprs.append(e.residual)
-            if isinstance(e.label, LazyText) and e.label.exprs is not None:
-                exprs.extend(e.label.exprs)
-        exprs += [expr for expr, _, _ in proto._outputs.values()]
-        for c in proto._constraints:
-            exprs += [c.lhs, c.rhs]
-        attributes = []
-        _collect(proto.__dict__, attributes)
-        exprs += attributes
+        exprs = []  # in the order instance_of() reads them back: node by node, then
+        for node in nodes:  # every node's attributes
+            for e in node._equations:
+                exprs.append(e.residual)
+                if isinstance(e.label, LazyText) and e.label.exprs is not None:
+                    exprs.extend(e.label.exprs)
+            exprs += [expr for expr, _, _ in node._outputs.values()]
+            for c in node._constraints:
+                exprs += [c.lhs, c.rhs]
+        for node in nodes:
+            _collect(node.__dict__, exprs)
         own_set = set(self.index) | {a.element_hash() for a in arguments}
         free = [s for s in ca.symvar(ca.veccat(*exprs)) if s.element_hash() not in own_set]
         self.free = free
@@ -82,27 +92,26 @@ class _Binding:
         inputs = [ca.SX.sym(f"in{i}") for i in range(len(own) + len(arguments) + len(free))]
         on_own = ca.Function("prototype", own + list(arguments) + free, exprs)
         self.function = ca.Function("instance", inputs, on_own.call(inputs))
-        self.prefix = re.compile(r"(?<![\w.])" + re.escape(proto.name) + r"\.")
-        self.names = [_split_name(s, self.prefix) for s in own]
-        self.connector_symbols = {  # connector -> [(attribute, index of its symbol)]
-            fname: [(attr, self.index[v.element_hash()]) for attr, v in vars(fl).items()
-                    if isinstance(v, ca.SX)] for fname, fl in proto._flanges.items()}
+        self.connector_symbols = [  # per node: connector -> [(attribute, index of its symbol)]
+            {fname: [(attr, self.index[v.element_hash()]) for attr, v in vars(fl).items()
+                     if isinstance(v, ca.SX)] for fname, fl in node._flanges.items()}
+            for node in nodes]
         self.shape = _shape(proto)
 
 
 def _shape(proto):
-    """What a binding was built from, cheaply (a prototype given a declaration or an
-    attribute since gets a new binding)."""
-    return (len(proto._parameters), len(proto._variables), len(proto._equations),
-            len(proto._outputs), len(proto._constraints), len(proto._flanges),
-            len(proto.__dict__) - ("_binding" in proto.__dict__)
-            - ("_placeholders" in proto.__dict__))
+    """What a binding was built from, cheaply (a prototype given a declaration, an
+    attribute, a child or a connection since gets a new binding)."""
+    return tuple((len(n._parameters), len(n._variables), len(n._equations), len(n._outputs),
+                  len(n._constraints), len(n._flanges), len(n._children),
+                  len(n._connections), len([k for k in n.__dict__ if k not in _OWN]))
+                 for n in proto.walk())
 
 
 def _collect(d, out):
     """The SX values among the subclass's attributes (in tuples, lists and dicts too)."""
     for key, value in d.items():
-        if key in _TABLES:
+        if key in _TABLES or key in _OWN:
             continue
         _collect_value(value, out)
 
@@ -136,70 +145,96 @@ def _copied(obj, **changes):
     return new
 
 
+def bind_now(proto, arguments=()):
+    """Bind ``proto`` now, as it is (:class:`Prototypes` binds a key's first component
+    as its constructor left it, before the caller wires it: a pipe segment's joint
+    changes its equations in place); ``arguments``: its placeholder symbols."""
+    proto.__dict__["_binding"] = _Binding(proto, arguments)
+
+
 def instance_of(proto, name, arguments=()):
     """A component of ``proto``'s class named ``name``, with ``proto``'s declarations
-    bound to fresh symbols (module docstring); not yet added to a parent.  ``arguments``:
-    for a prototype built on placeholder symbols of its constructor's SX arguments
-    (:meth:`Prototypes.build`), the instance's own (scalars)."""
-    if proto._children or proto._connections:
-        raise ModelError(f"instance_of: {proto._where()} has children or connections of "
-                         "its own; only a leaf component can be a prototype")
+    (and its children's, their connections among themselves) bound to fresh symbols
+    (module docstring); not yet added to a parent.  ``arguments``: for a prototype built
+    on placeholder symbols of its constructor's SX arguments (:meth:`Prototypes.build`),
+    the instance's own (scalars)."""
     check_name(name, type(proto).__name__)
     b = proto.__dict__.get("_binding")
     if b is None or b.shape != _shape(proto):
         if proto.__dict__.get("_placeholders"):
             raise ModelError(f"instance_of: {proto._where()}, a prototype on placeholders, "
                              "was changed after it was bound")
-        b = proto.__dict__["_binding"] = _Binding(proto)
+        bind_now(proto)
+        b = proto.__dict__["_binding"]
     if len(arguments) != b.n_arguments:
         raise ModelError(f"instance_of: {proto._where()} takes {b.n_arguments} arguments, "
                          f"got {len(arguments)}")
-    new = object.__new__(type(proto))
-    new.__dict__.update(name=name, parent=None, _children={}, _connections=[],
-                        _names=set(proto._names))
     dot = name + "."
-    fresh = [ca.SX.sym(head + dot + tail) for head, tail in b.names]
+    fresh = [ca.SX.sym(n if isinstance(n, str) else n[0] + dot + n[1]) for n in b.names]
     values = iter(b.function.call(fresh + list(arguments) + b.free))
-    k = iter(fresh)
+    symbols = iter(fresh)
+    mapped = {}  # id(the prototype's node or connector) -> the instance's
+    copies = [_node_copy(node, name if node is proto else node.name, symbols, values,
+                         fresh, flanges, mapped, b.prefix if node is proto else None)
+              for node, flanges in zip(b.nodes, b.connector_symbols)]
+    for node, new in zip(b.nodes, copies):
+        if node is not proto:
+            new.parent = mapped[id(node.parent)]
+        new._children = {cname: mapped[id(c)] for cname, c in node._children.items()}
+        new._connections = [tuple(mapped[id(fl)] for fl in group)
+                            for group in node._connections]
+    for node, new in zip(b.nodes, copies):
+        for key, value in node.__dict__.items():
+            if key not in _TABLES and key not in _OWN:
+                new.__dict__[key] = _rebound(value, values, mapped)
+    return copies[0]
+
+
+def _node_copy(node, name, symbols, values, fresh, flange_symbols, mapped, prefix):
+    """One node of an instance: ``node``'s declarations on the next ``symbols`` (of the
+    instance's ``fresh`` symbols), its expressions the next ``values``; ``prefix``: the
+    root's name pattern (its labels printed under the new name), None for a descendant
+    (its name is kept)."""
+    new = object.__new__(type(node))
+    new.__dict__.update(name=name, parent=None, _children={}, _connections=[],
+                        _names=set(node._names))
+    mapped[id(node)] = new
     new._parameters = parameters = {}
-    for pname, p in proto._parameters.items():
-        q = parameters[pname] = _copied(p, symbol=next(k), owner=new)
+    for pname, p in node._parameters.items():
+        q = parameters[pname] = _copied(p, symbol=next(symbols), owner=new)
         register(q)
     new._variables = variables = {}
-    for vname, v in proto._variables.items():
+    for vname, v in node._variables.items():
         if v.derivative is None:
-            variables[vname] = _copied(v, symbol=next(k), owner=new)
+            variables[vname] = _copied(v, symbol=next(symbols), owner=new)
         else:
-            w = variables[vname] = _copied(v, symbol=next(k), owner=new, derivative=next(k))
+            w = variables[vname] = _copied(v, symbol=next(symbols), owner=new,
+                                           derivative=next(symbols))
             register(w)
     new._equations = equations = []
-    for e in proto._equations:
+    for e in node._equations:
         residual = next(values)
         label = e.label
         if isinstance(label, LazyText):
             if label.exprs is not None:
                 label = label.like(tuple(next(values) for _ in label.exprs))
-            else:
-                label = LazyText(lambda t=label: b.prefix.sub(dot, str(t)))
+            elif prefix is not None:
+                label = LazyText(lambda t=label, dot=name + ".": prefix.sub(dot, str(t)))
         equations.append(Equation(residual, label, new))
     new._outputs = {oname: (next(values), unit, description)
-                    for oname, (_, unit, description) in proto._outputs.items()}
+                    for oname, (_, unit, description) in node._outputs.items()}
     new._constraints = [Constraint(next(values), next(values), c.strict, c.text, c.reason,
-                                   new) for c in proto._constraints]
-    mapped = {}  # id(prototype's connector) -> the instance's
+                                   new) for c in node._constraints]
     new._flanges = {}
-    for fname, fl in proto._flanges.items():
+    for fname, fl in node._flanges.items():
         g = object.__new__(type(fl))
         g.__dict__.update(fl.__dict__)
         g.owner = new
         g.__dict__.pop("check_connection", None)
-        for attr, i in b.connector_symbols[fname]:
+        for attr, i in flange_symbols[fname]:
             g.__dict__[attr] = fresh[i]
         new._flanges[fname] = g
         mapped[id(fl)] = g
-    for key, value in proto.__dict__.items():
-        if key not in _TABLES and key not in _OWN:
-            new.__dict__[key] = _rebound(value, values, mapped)
     return new
 
 
@@ -228,12 +263,13 @@ class Prototypes:
         if not arguments:
             if proto is None:
                 proto = self._first[key] = make()
+                bind_now(proto)  # as its constructor left it
                 return proto
             return bind(proto, name)
         if proto is None:
             placeholders = [ca.SX.sym(f"argument{i}") for i in range(len(arguments))]
             proto = self._first[key] = make(*placeholders)
-            proto.__dict__["_binding"] = _Binding(proto, placeholders)
+            bind_now(proto, placeholders)
             proto.__dict__["_placeholders"] = placeholders  # alive as long as it is
         return instance_of(proto, name, arguments)
 
@@ -244,7 +280,7 @@ def _rebound(value, values, mapped):
     rebuilt, anything else (numbers, arrays, functions, data) shared."""
     if isinstance(value, ca.SX):
         return next(values)
-    if isinstance(value, Connector):
+    if isinstance(value, (Connector, Component)):  # the instance's own, if it has it
         return mapped.get(id(value), value)
     if isinstance(value, (tuple, list)):
         return type(value)(_rebound(v, values, mapped) for v in value)

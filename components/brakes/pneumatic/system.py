@@ -50,6 +50,7 @@ from ltdmodel.components.brakes.pneumatic.tail_vent import TailVentValve
 from ltdmodel.components.brakes.pneumatic.wagon_brake import WagonAirBrake
 
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.instances import Prototypes
 from ltdmodel.modelling.pneumatic.air import P_ATM
 from ltdmodel.modelling.pneumatic.pipe import THERMAL_LAWS, PipeSegment, join
 
@@ -102,6 +103,9 @@ class PneumaticBrakeSystem:
             head_position=s_head))
         self.segments, self.valves, self.leaks, self.node = [], [], [], None
         self.length, self._waiting = None, []
+        # the vehicles' pipe segments, leaks and wagon brakes of equal arguments (the
+        # train-wide symbols of P and numbers): one built, the others bound to it
+        self._prototypes = Prototypes()
 
     def add_pipe(self, k, length):
         """The brake-pipe length of vehicle k (1-based) and its hose to the one ahead."""
@@ -109,11 +113,12 @@ class PneumaticBrakeSystem:
         head = self.node is None  # the front angle cock closes the pipe (module docstring)
         self.length = max(float(length), 1.0)  # m, the last segment's
         polytropic = self.thermal == "polytropic"
-        seg = self.train.add(PipeSegment(
-            f"bp{k}", self.length, P["pipe_diameter"], cells=self.cells,
-            p0=self.p0, V_b=P["branch_volume"], closed_a=head, thermal=self.thermal,
-            polytropic_exponent=P["pipe_polytropic_exponent"] if polytropic else None,
-            V_a=HEAD_VOLUME if head else 0.0))
+        seg = self.train.add(self._prototypes.build(
+            None if head else ("pipe", self.length), f"bp{k}", lambda: PipeSegment(
+                f"bp{k}", self.length, P["pipe_diameter"], cells=self.cells,
+                p0=self.p0, V_b=P["branch_volume"], closed_a=head, thermal=self.thermal,
+                polytropic_exponent=P["pipe_polytropic_exponent"] if polytropic else None,
+                V_a=HEAD_VOLUME if head else 0.0)))
         if not head:  # the hoses and open angle cocks: the pipe runs on (module docstring)
             join(self.train, self.segments[-1], seg)
         self.segments.append(seg)
@@ -126,10 +131,10 @@ class PneumaticBrakeSystem:
     def add_leak(self, k):
         """Vehicle k's pipe leakage ``leak{k}`` at its node (add_pipe first): the
         train-wide ``pipe_leakage`` rate of its own pipe length and branch volume."""
-        P = self.P
-        volume = math.pi / 4 * P["pipe_diameter"] ** 2 * self.length + P["branch_volume"]
-        leak = self.train.add(PipeLeak(f"leak{k}", rate=P["pipe_leakage"], volume=volume,
-                                       p_charged=self.p0))
+        P, length = self.P, self.length
+        leak = self.train.add(self._prototypes.build(("leak", length), f"leak{k}", lambda: PipeLeak(
+            f"leak{k}", rate=P["pipe_leakage"], p_charged=self.p0,
+            volume=math.pi / 4 * P["pipe_diameter"] ** 2 * length + P["branch_volume"])))
         self.train.connect(self.node, leak.port)
         self.leaks.append(leak)
         return leak
@@ -144,10 +149,11 @@ class PneumaticBrakeSystem:
             values.update({key: P[key] for key in ACCELERATED_RELEASE_PARAMETERS})
         values.update({key: P[name] for key, name in CYLINDER_FROM_TRAIN.items()})
         values.update({key: P[key] for key in SHOE_KEYS})
-        b = self.train.add(WagonAirBrake(
+        b = self.train.add(self._prototypes.build(("wagon brake", id(brake)), f"brk{k}",
+                                                  lambda: WagonAirBrake(
             f"brk{k}", brake=brake, pipe_pressure=P["pipe_pressure"], p0=self.p0,
             aux_volume=P["aux_volume"], emergency_volume=P["emergency_volume"],
-            quick_service_volume=P["quick_service_volume"], **values))
+            quick_service_volume=P["quick_service_volume"], **values)))
         self._waiting.append(b.pipe_port)
         return b
 
