@@ -47,15 +47,44 @@ _TABLES = ("name", "parent", "_parameters", "_variables", "_flanges", "_outputs"
 _OWN = ("_binding", "_placeholders")
 
 
+class _SXSlot:
+    """Where an SX value was among a node's attributes (its value is the Function's)."""
+
+
+_SX = _SXSlot()
+
+
+class _Node:
+    """One component of a prototype as it was when bound: its declarations' Python
+    objects and labels, its connectors (with the index of each of their symbols), its
+    children and connections, its attributes with their SX values left as slots."""
+
+    def __init__(self, node, index):
+        self.node, self.cls, self.name = node, type(node), node.name
+        self.parameters = list(node._parameters.items())
+        self.variables = list(node._variables.items())
+        self.labels = [e.label for e in node._equations]
+        self.outputs = [(oname, unit, desc) for oname, (_, unit, desc) in node._outputs.items()]
+        self.constraints = [(c.strict, c.text, c.reason) for c in node._constraints]
+        self.names = set(node._names)
+        self.flanges = [(fname, fl, dict(fl.__dict__),
+                         [(attr, index[v.element_hash()]) for attr, v in vars(fl).items()
+                          if isinstance(v, ca.SX)]) for fname, fl in node._flanges.items()]
+        self.children = list(node._children.items())
+        self.connections = list(node._connections)
+        self.attributes = [(key, _skeleton(value)) for key, value in node.__dict__.items()
+                           if key not in _TABLES and key not in _OWN]
+
+
 class _Binding:
     """The prototype's symbols (its own and its descendants', depth first), the free
-    symbols its expressions read from outside (the time, shared parameters), and the
-    Function from both to its expressions."""
+    symbols its expressions read from outside (the time, shared parameters), the
+    Function from both to its expressions, and what it was made of (:class:`_Node`)."""
 
     def __init__(self, proto, arguments=()):
-        self.nodes = nodes = list(proto.walk())  # the prototype and its descendants
+        nodes = list(proto.walk())  # the prototype and its descendants
         own, names = [], []
-        prefix = re.compile(r"(?<![\w.])" + re.escape(proto.name) + r"\.")
+        self.prefix = re.compile(r"(?<![\w.])" + re.escape(proto.name) + r"\.")
         for node in nodes:
             mine = []
             for p in node._parameters.values():
@@ -66,10 +95,10 @@ class _Binding:
                     mine.append(v.derivative)
             own += mine
             # a descendant's symbols carry its own name, which an instance keeps
-            names += ([_split_name(s, prefix) for s in mine] if node is proto
+            names += ([_split_name(s, self.prefix) for s in mine] if node is proto
                       else [s.name() for s in mine])
-        self.own, self.names, self.prefix = own, names, prefix
-        self.index = {s.element_hash(): i for i, s in enumerate(own)}
+        self.names = names
+        index = {s.element_hash(): i for i, s in enumerate(own)}
         exprs = []  # in the order instance_of() reads them back: node by node, then
         for node in nodes:  # every node's attributes
             for e in node._equations:
@@ -81,7 +110,7 @@ class _Binding:
                 exprs += [c.lhs, c.rhs]
         for node in nodes:
             _collect(node.__dict__, exprs)
-        own_set = set(self.index) | {a.element_hash() for a in arguments}
+        own_set = set(index) | {a.element_hash() for a in arguments}
         free = [s for s in ca.symvar(ca.veccat(*exprs)) if s.element_hash() not in own_set]
         self.free = free
         self.n_arguments = len(arguments)
@@ -92,20 +121,7 @@ class _Binding:
         inputs = [ca.SX.sym(f"in{i}") for i in range(len(own) + len(arguments) + len(free))]
         on_own = ca.Function("prototype", own + list(arguments) + free, exprs)
         self.function = ca.Function("instance", inputs, on_own.call(inputs))
-        self.connector_symbols = [  # per node: connector -> [(attribute, index of its symbol)]
-            {fname: [(attr, self.index[v.element_hash()]) for attr, v in vars(fl).items()
-                     if isinstance(v, ca.SX)] for fname, fl in node._flanges.items()}
-            for node in nodes]
-        self.shape = _shape(proto)
-
-
-def _shape(proto):
-    """What a binding was built from, cheaply (a prototype given a declaration, an
-    attribute, a child or a connection since gets a new binding)."""
-    return tuple((len(n._parameters), len(n._variables), len(n._equations), len(n._outputs),
-                  len(n._constraints), len(n._flanges), len(n._children),
-                  len(n._connections), len([k for k in n.__dict__ if k not in _OWN]))
-                 for n in proto.walk())
+        self.nodes = [_Node(node, index) for node in nodes]
 
 
 def _collect(d, out):
@@ -127,6 +143,18 @@ def _collect_value(value, out):
             _collect_value(v, out)
 
 
+def _skeleton(value):
+    """An attribute with its SX values (in :func:`_collect`'s order) as slots, its
+    containers copied (a later change of the prototype's is not the instances')."""
+    if isinstance(value, ca.SX):
+        return _SX
+    if isinstance(value, (tuple, list)):
+        return type(value)(_skeleton(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _skeleton(v) for k, v in value.items()}
+    return value
+
+
 def _split_name(symbol, pattern):
     """``(head, tail)`` of a symbol's name around its component's name (``der(`` and
     ``F)`` of ``der(cpl1.F)``)."""
@@ -146,26 +174,24 @@ def _copied(obj, **changes):
 
 
 def bind_now(proto, arguments=()):
-    """Bind ``proto`` now, as it is (:class:`Prototypes` binds a key's first component
-    as its constructor left it, before the caller wires it: a pipe segment's joint
-    changes its equations in place); ``arguments``: its placeholder symbols."""
+    """Bind ``proto`` as it is now (``arguments``: its placeholder symbols): its
+    instances are copies of it as it was here, whatever the caller changes in it later
+    (:class:`Prototypes` binds a key's first component as its constructor left it,
+    before the caller wires it: a pipe segment's joint replaces equations in place)."""
     proto.__dict__["_binding"] = _Binding(proto, arguments)
 
 
 def instance_of(proto, name, arguments=()):
-    """A component of ``proto``'s class named ``name``, with ``proto``'s declarations
-    (and its children's, their connections among themselves) bound to fresh symbols
-    (module docstring); not yet added to a parent.  ``arguments``: for a prototype built
-    on placeholder symbols of its constructor's SX arguments (:meth:`Prototypes.build`),
-    the instance's own (scalars)."""
+    """A component of ``proto``'s class named ``name``: ``proto``'s declarations (and
+    its descendants', their connections among themselves) bound to fresh symbols, as
+    ``proto`` was when bound (:func:`bind_now`; here, if it was not yet); not yet added
+    to a parent.  ``arguments``: for a prototype built on placeholder symbols of its
+    constructor's SX arguments (:meth:`Prototypes.build`), the instance's own
+    (scalars)."""
     check_name(name, type(proto).__name__)
-    b = proto.__dict__.get("_binding")
-    if b is None or b.shape != _shape(proto):
-        if proto.__dict__.get("_placeholders"):
-            raise ModelError(f"instance_of: {proto._where()}, a prototype on placeholders, "
-                             "was changed after it was bound")
+    if "_binding" not in proto.__dict__:
         bind_now(proto)
-        b = proto.__dict__["_binding"]
+    b = proto.__dict__["_binding"]
     if len(arguments) != b.n_arguments:
         raise ModelError(f"instance_of: {proto._where()} takes {b.n_arguments} arguments, "
                          f"got {len(arguments)}")
@@ -174,37 +200,35 @@ def instance_of(proto, name, arguments=()):
     values = iter(b.function.call(fresh + list(arguments) + b.free))
     symbols = iter(fresh)
     mapped = {}  # id(the prototype's node or connector) -> the instance's
-    copies = [_node_copy(node, name if node is proto else node.name, symbols, values,
-                         fresh, flanges, mapped, b.prefix if node is proto else None)
-              for node, flanges in zip(b.nodes, b.connector_symbols)]
-    for node, new in zip(b.nodes, copies):
-        if node is not proto:
-            new.parent = mapped[id(node.parent)]
-        new._children = {cname: mapped[id(c)] for cname, c in node._children.items()}
-        new._connections = [tuple(mapped[id(fl)] for fl in group)
-                            for group in node._connections]
-    for node, new in zip(b.nodes, copies):
-        for key, value in node.__dict__.items():
-            if key not in _TABLES and key not in _OWN:
-                new.__dict__[key] = _rebound(value, values, mapped)
+    root = b.nodes[0]
+    copies = [_node_copy(n, name if n is root else n.name, symbols, values, fresh, mapped,
+                         b.prefix if n is root else None) for n in b.nodes]
+    for n, new in zip(b.nodes, copies):
+        new._children = {cname: mapped[id(c)] for cname, c in n.children}
+        for child in new._children.values():
+            child.parent = new
+        new._connections = [tuple(mapped[id(fl)] for fl in group) for group in n.connections]
+    for n, new in zip(b.nodes, copies):
+        for key, value in n.attributes:
+            new.__dict__[key] = _rebound(value, values, mapped)
     return copies[0]
 
 
-def _node_copy(node, name, symbols, values, fresh, flange_symbols, mapped, prefix):
-    """One node of an instance: ``node``'s declarations on the next ``symbols`` (of the
-    instance's ``fresh`` symbols), its expressions the next ``values``; ``prefix``: the
-    root's name pattern (its labels printed under the new name), None for a descendant
-    (its name is kept)."""
-    new = object.__new__(type(node))
+def _node_copy(n, name, symbols, values, fresh, mapped, prefix):
+    """One component of an instance: the declarations of ``n`` (a :class:`_Node`) on
+    the next ``symbols`` (of the instance's ``fresh`` ones), its expressions the next
+    ``values``; ``prefix``: the root's name pattern (its labels printed under the new
+    name), None for a descendant (its name is kept)."""
+    new = object.__new__(n.cls)
     new.__dict__.update(name=name, parent=None, _children={}, _connections=[],
-                        _names=set(node._names))
-    mapped[id(node)] = new
+                        _names=set(n.names))
+    mapped[id(n.node)] = new
     new._parameters = parameters = {}
-    for pname, p in node._parameters.items():
+    for pname, p in n.parameters:
         q = parameters[pname] = _copied(p, symbol=next(symbols), owner=new)
         register(q)
     new._variables = variables = {}
-    for vname, v in node._variables.items():
+    for vname, v in n.variables:
         if v.derivative is None:
             variables[vname] = _copied(v, symbol=next(symbols), owner=new)
         else:
@@ -212,9 +236,8 @@ def _node_copy(node, name, symbols, values, fresh, flange_symbols, mapped, prefi
                                            derivative=next(symbols))
             register(w)
     new._equations = equations = []
-    for e in node._equations:
+    for label in n.labels:
         residual = next(values)
-        label = e.label
         if isinstance(label, LazyText):
             if label.exprs is not None:
                 label = label.like(tuple(next(values) for _ in label.exprs))
@@ -222,16 +245,16 @@ def _node_copy(node, name, symbols, values, fresh, flange_symbols, mapped, prefi
                 label = LazyText(lambda t=label, dot=name + ".": prefix.sub(dot, str(t)))
         equations.append(Equation(residual, label, new))
     new._outputs = {oname: (next(values), unit, description)
-                    for oname, (_, unit, description) in node._outputs.items()}
-    new._constraints = [Constraint(next(values), next(values), c.strict, c.text, c.reason,
-                                   new) for c in node._constraints]
+                    for oname, unit, description in n.outputs}
+    new._constraints = [Constraint(next(values), next(values), strict, text, reason, new)
+                        for strict, text, reason in n.constraints]
     new._flanges = {}
-    for fname, fl in node._flanges.items():
+    for fname, fl, attributes, indices in n.flanges:
         g = object.__new__(type(fl))
-        g.__dict__.update(fl.__dict__)
+        g.__dict__.update(attributes)
         g.owner = new
         g.__dict__.pop("check_connection", None)
-        for attr, i in flange_symbols[fname]:
+        for attr, i in indices:
             g.__dict__[attr] = fresh[i]
         new._flanges[fname] = g
         mapped[id(fl)] = g
@@ -275,10 +298,11 @@ class Prototypes:
 
 
 def _rebound(value, values, mapped):
-    """An attribute of the instance: SX values from the Function's outputs (in
-    :func:`_collect`'s order), the prototype's connectors by the instance's, containers
-    rebuilt, anything else (numbers, arrays, functions, data) shared."""
-    if isinstance(value, ca.SX):
+    """An attribute of the instance from its skeleton (:func:`_skeleton`): SX values
+    from the Function's outputs (in :func:`_collect`'s order), the prototype's
+    components and connectors by the instance's, containers rebuilt, anything else
+    (numbers, arrays, functions, data) shared."""
+    if value is _SX:
         return next(values)
     if isinstance(value, (Connector, Component)):  # the instance's own, if it has it
         return mapped.get(id(value), value)
