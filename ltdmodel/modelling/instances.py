@@ -14,12 +14,20 @@ would build, operation for operation (ltdmodel.modelling.templates says the same
 expression templates; tests/modelling/test_instances.py checks it, and the grouping
 pass's pinned digests of whole trains).
 
+A prototype may be a composite (a pneumatic wagon brake: its distributor valve,
+reservoirs and cylinder): its descendants are copied with it, under their own names (a
+child's symbols carry only its own name), their connections among themselves and the
+attributes that name them mapped to the instance's, all its expressions from the one
+Function call.  An instance is a copy of the prototype as it was when bound
+(:func:`bind_now`): :class:`Prototypes` binds a key's first component as its constructor
+left it, before the caller wires it (a brake-pipe segment's joint replaces two of its
+equations in place: each instance's joint does the same to its own).
+
 What makes this right is the caller's promise: the instance is what the component's
 constructor would build from the prototype's arguments with only the name changed (its
 parameter values are the prototype's, so its constraints hold as the prototype's did and
-are not checked again).  The prototype must have no children and no connections of its
-own.  Connection checks of its connectors (``check_connection``) are not copied: they
-belong to the caller's wiring and are the caller's to set again.
+are not checked again).  Connection checks of its connectors (``check_connection``) are
+not copied: they belong to the caller's wiring and are the caller's to set again.
 """
 
 import re

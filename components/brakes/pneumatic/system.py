@@ -23,6 +23,12 @@ vehicle, the tail device's vent valve ``tail_valve`` (tail_vent.py).  The handle
 ``handle`` (handle.py) turns the brake commands into the valves' commanded reduction and
 emergency position.
 
+The vehicles' pipe segments (by length; the head's is built), leaks (by length) and wagon
+brakes (by brake type, the composite with its parts) are built from equal arguments, the
+train-wide symbols of ``P`` and numbers: the first of each is built, the others are bound
+to it (ltdmodel.modelling.instances; the same model, tests/modelling/test_instances.py),
+each segment's joint then made on its own equations.
+
 The layout of the states: the compiler keeps the order in which the components are added,
 and csparse, IDAS's linear solver here, factorises the Newton matrix in that order.  Per
 vehicle the wagon brake comes first, then its pipe segment, the coupling ahead and the
@@ -132,9 +138,10 @@ class PneumaticBrakeSystem:
         """Vehicle k's pipe leakage ``leak{k}`` at its node (add_pipe first): the
         train-wide ``pipe_leakage`` rate of its own pipe length and branch volume."""
         P, length = self.P, self.length
-        leak = self.train.add(self._prototypes.build(("leak", length), f"leak{k}", lambda: PipeLeak(
-            f"leak{k}", rate=P["pipe_leakage"], p_charged=self.p0,
-            volume=math.pi / 4 * P["pipe_diameter"] ** 2 * length + P["branch_volume"])))
+        leak = self.train.add(self._prototypes.build(
+            ("leak", length), f"leak{k}", lambda: PipeLeak(
+                f"leak{k}", rate=P["pipe_leakage"], p_charged=self.p0,
+                volume=math.pi / 4 * P["pipe_diameter"] ** 2 * length + P["branch_volume"])))
         self.train.connect(self.node, leak.port)
         self.leaks.append(leak)
         return leak
@@ -149,11 +156,11 @@ class PneumaticBrakeSystem:
             values.update({key: P[key] for key in ACCELERATED_RELEASE_PARAMETERS})
         values.update({key: P[name] for key, name in CYLINDER_FROM_TRAIN.items()})
         values.update({key: P[key] for key in SHOE_KEYS})
-        b = self.train.add(self._prototypes.build(("wagon brake", id(brake)), f"brk{k}",
-                                                  lambda: WagonAirBrake(
-            f"brk{k}", brake=brake, pipe_pressure=P["pipe_pressure"], p0=self.p0,
-            aux_volume=P["aux_volume"], emergency_volume=P["emergency_volume"],
-            quick_service_volume=P["quick_service_volume"], **values)))
+        b = self.train.add(self._prototypes.build(
+            ("wagon brake", id(brake)), f"brk{k}", lambda: WagonAirBrake(
+                f"brk{k}", brake=brake, pipe_pressure=P["pipe_pressure"], p0=self.p0,
+                aux_volume=P["aux_volume"], emergency_volume=P["emergency_volume"],
+                quick_service_volume=P["quick_service_volume"], **values)))
         self._waiting.append(b.pipe_port)
         return b
 
