@@ -20,7 +20,9 @@ loaded; gcc runs in child processes, whose CPU is not this process's: see the wa
 clock), ``integrator`` (its construction); ``build`` is their sum.  Each run hashes its
 model's serialised residual and observables (outside the clocks): the same digest before
 and after is the same model, byte for byte.  The load average is recorded at each run's
-start.  Writes OUT.txt and OUT.json.  Measurement only.
+start (1 min).  Writes OUT.txt and OUT.json (``--text``: OUT.txt again from OUT.json);
+docs/architecture.md ("Instances") quotes :func:`table` of the JSON
+(tests/docs/test_quoted_results.py checks it).  Measurement only.
 """
 
 import argparse
@@ -132,7 +134,7 @@ def report(results):
             cells = " ".join(f"{x['cpu'][p]:6.2f} /{x['wall'][p]:6.2f}" for p in PHASES)
             lines.append(f"{case:18s} {label:22s} {x['states']:6d} {cells} "
                          f"{x['build_cpu']:6.2f} /{x['build_wall']:6.2f} "
-                         f"{min(x['load']):4.1f}")
+                         f"{x['load'][0]:4.1f}")
         s = r["summary"]
         lines.append(f"{'':18s} pneumatic after/before: train x{s['train_cpu_ratio']:.2f}, "
                      f"build x{s['build_cpu_ratio']:.2f} (CPU); after/calibrated: build "
@@ -170,6 +172,8 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--base", default="d86f525")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--text", action="store_true",
+                    help="only write OUT.txt again from OUT.json")
     ap.add_argument("--one", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--tree", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -177,6 +181,10 @@ def main(argv=None):
         global ROOT
         ROOT = Path(args.tree)  # the consists of the tree that builds them
         print(json.dumps(one(*args.one)))
+        return
+    if args.text:
+        results = json.loads(args.out.with_suffix(".json").read_text())
+        args.out.with_suffix(".txt").write_text(report(results) + "\n" + table(results) + "\n")
         return
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                           capture_output=True, text=True, check=True).stdout.strip()
@@ -206,7 +214,7 @@ def main(argv=None):
             results["cases"][case] = r
             print(report({**results, "cases": {case: r}}).splitlines()[-3:], flush=True)
     text = report(results) + "\n" + table(results)
-    args.out.with_suffix(".txt").write_text(text + "\n")
+    args.out.with_suffix(".txt").write_text(text + "\n")  # as --text writes it
     args.out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")
     print(text)
 

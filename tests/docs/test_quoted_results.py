@@ -521,3 +521,19 @@ def test_one_pipe_cell_at_order_two_quoted_is_its_run():
     # the two-cell run is the validated emergency at order 2
     done = json.loads((ROOT / "docs" / "results" / "pneumatic_brake.json").read_text())
     assert two["solver_steps"] == done["emergency"]["pneumatic"]["solver_steps"]
+
+
+def test_the_pneumatic_instances_table_is_that_of_pnbind8_json():
+    """docs/architecture.md "Instances" quotes the committed run of benchmarks/pnbind8.py
+    (the pneumatic brake's components bound to prototypes), whose builds made the same
+    model before and after, and the pneumatic models' size against the calibrated."""
+    import benchmarks.pnbind8 as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    assert all(r["summary"]["same_model"] for r in results["cases"].values())
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    assert bench.table(results) in doc
+    sizes = [r["cold"]["states"] / r["warm"]["calibrated after"][0]["states"]
+             for r in results["cases"].values()]
+    text = " ".join(doc.split())
+    assert f"on a model {min(sizes):.1f}-{max(sizes):.1f} times larger" in text
