@@ -187,8 +187,10 @@ def model_text(build):
     """What compile() makes of ``build()``, serialised (the bound and the plain code's)."""
     m = ltd.compile(build())
     return (m.residual_function().serialize(), m.observable_function().serialize(),
-            m.state_names, m.alg_labels, list(m.state_start), m.parameter_names,
-            m.observable_names, [(c.text, c.reason) for c in m.constraints])
+            m.state_names, m.alg_labels, list(m.state_start), list(m.state_nominal),
+            list(m.alg_start), m.parameter_names, m.observable_names,
+            [(p.value, p.lower, p.upper, p.lower_open, p.unit) for p in m.parameters],
+            [(c.text, c.reason) for c in m.constraints])
 
 
 TYPES = ["HXD1", "C80", "C80", "HXD1", "C80", "C80", "TAIL"]
