@@ -14,6 +14,7 @@ from ltdmodel.components.brakes.pneumatic.distributor_valve import (
     ACCELERATED_RELEASE_PARAMETERS,
     VALVE_PARAMETERS,
 )
+from ltdmodel.components.brakes.pneumatic.system import CELLS_PER_VEHICLE
 from ltdmodel.components.brakes.pneumatic.wagon_brake import WagonAirBrake
 from ltdmodel.components.data import catalogue as cat
 from ltdmodel.components.train.brake_commands import BrakeCommand
@@ -180,28 +181,38 @@ def newton_pattern(model):
     return sp.csc_matrix((np.ones(len(r)), (r, c)), shape=S.shape)
 
 
-# the pipe's states per law: the heat-transfer default adds each cell's density (its
-# temperature's state) and reads its neighbours' temperatures, so its rows are wider
-LAW_STATES = {"polytropic": (["bp1.m_flow2", "bp1.p1", "bp1.p2"], 10),
-              "heat-transfer": (["bp1.m_flow2", "bp1.p1", "bp1.p2", "bp1.rho1", "bp1.rho2"],
-                                15)}
+# the first two pipe segments' states per law and cells per vehicle (1, the default, or 2):
+# the head's segment is closed at its port_a (no flow path into its first cell), the next
+# one's first flow path comes from the head's node; the heat-transfer default adds each
+# cell's density (its temperature's state) and reads its neighbours' temperatures, so its
+# rows are wider
+_HEAD_POLY_1 = ["bp1.p1", "bp2.m_flow1", "bp2.p1"]
+_HEAD_POLY_2 = ["bp1.m_flow2", "bp1.p1", "bp1.p2", "bp2.m_flow1", "bp2.m_flow2", "bp2.p1",
+                "bp2.p2"]
+LAW_STATES = {("polytropic", 1): (_HEAD_POLY_1, 10),
+              ("heat-transfer", 1): (_HEAD_POLY_1 + ["bp1.rho1", "bp2.rho1"], 15),
+              ("polytropic", 2): (_HEAD_POLY_2, 10),
+              ("heat-transfer", 2): (_HEAD_POLY_2 + ["bp1.rho1", "bp1.rho2", "bp2.rho1",
+                                                     "bp2.rho2"], 15)}
 
 
-@pytest.mark.parametrize("n_wagons, law", [(4, "polytropic"), (24, "polytropic"),
-                                           (4, "heat-transfer"), (24, "heat-transfer")])
+@pytest.mark.parametrize("n_wagons, law, cells", [
+    (4, "polytropic", None), (24, "polytropic", None), (4, "heat-transfer", None),
+    (24, "heat-transfer", None), (4, "polytropic", 2), (24, "heat-transfer", 2)])
 def test_the_pneumatic_train_is_banded_without_algebraic_unknowns_or_a_head_volume(n_wagons,
-                                                                                    law):
+                                                                                    law, cells):
     """What keeps the pneumatic brake's cost per IDAS step near the calibrated brake's
     (docs/architecture.md section 5, "Speed"): every pipe node's pressure and every flow
     balance explicit, each vehicle's units beside it (no dense row or column, LU in the
     natural order, csparse's, fills less than twice), and the head's dead end inside the first
-    cell rather than a small volume of its own ringing against it."""
+    cell rather than a small volume of its own ringing against it; with the default cells
+    per vehicle (CELLS_PER_VEHICLE, 1) and with 2."""
     model = ltd.compile(small_train(n_wagons, [BrakeCommand(1.0, "emergency")],
-                                    pipe_thermal=law))
+                                    pipe_thermal=law, cells_per_vehicle=cells))
     assert model.nz == 0
     names = list(model.state_names)
-    states, band = LAW_STATES[law]
-    assert sorted(n for n in names if n.startswith("bp1.")) == sorted(states)
+    states, band = LAW_STATES[(law, cells or CELLS_PER_VEHICLE)]
+    assert sorted(n for n in names if n.startswith(("bp1.", "bp2."))) == sorted(states)
     A = newton_pattern(model)
     per_col, per_row = np.diff(A.indptr), np.diff(A.tocsr().indptr)
     assert per_col.max() <= band and per_row.max() <= band, (per_col.max(), per_row.max())
@@ -260,8 +271,8 @@ def test_a_heat_transfer_pipe_carries_its_temperature_along_the_train():
                pipe_thermal="heat-transfer", brake_commands=[BrakeCommand(0.5, "emergency")])
     assert {s.thermal for s in tr.pneumatic.segments} == {"heat-transfer"}
     res = tr.simulate(3.0, dt=0.01)
-    for k in (1, 4):
-        assert 200.0 < res[f"bp{k}.T_gas2"].min() < 283.15
+    for k in (1, 4):  # each segment's last cell, at its valve's node
+        assert 200.0 < res[f"bp{k}.T_gas{CELLS_PER_VEHICLE}"].min() < 283.15
     assert res["brk4.p"][-1] > 100e3  # the wave applied the tail's brake in emergency
 
 

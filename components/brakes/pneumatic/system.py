@@ -53,9 +53,15 @@ from ltdmodel.errors import ModelError
 from ltdmodel.modelling.pneumatic.air import P_ATM
 from ltdmodel.modelling.pneumatic.pipe import THERMAL_LAWS, PipeSegment, join
 
-#: cells of brake pipe per vehicle (docs/architecture.md section 5: the 10 kPa arrival at
-#: 480 m is 1.689 s with 2 cells, 1.671 s with 8; 2 cells cost half the steps of 4)
-CELLS_PER_VEHICLE = 2
+#: cells of brake pipe per vehicle: one, for issue 22's emergency cost target (2,744 states
+#: on the 1+1 train instead of 3,380).  Against 4 cells (benchmarks/results/
+#: pipe_cells_convergence.json) it moves the 1+1 train's distances by at most 0.2 %, the
+#: full-service peak -0.1 %, the waves -0.4 %, the emergency peak +1.7 % and the cylinders'
+#: half-time spreads (1+1 and the 30-car train) up to 2.2 %: about the ~2 % a full-service
+#: peak carries at the studies' tolerances (docs/validation.md "Rerun at BDF order 2"), the
+#: rest well inside it.  First order in the cell length (docs/architecture.md section 5,
+#: "Cells per vehicle"); cells_per_vehicle gives a finer pipe
+CELLS_PER_VEHICLE = 1
 #: the brake pipe's thermal law (PipeSegment's ``thermal``; docs/validation.md, "The pipe's
 #: thermodynamics"): "heat-transfer", each cell's gas temperature a state exchanging heat
 #: with the wall, the most complete of the three laws and the one of them that validates
