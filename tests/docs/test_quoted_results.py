@@ -406,6 +406,31 @@ def test_where_the_pneumatic_default_disagrees_quotes_the_committed_runs():
             f"({pct(lookup, F)}) at wagon {lookup['max_force_wagon']}",
             f"({pn['wave_speed_m_per_s']:.0f} against {ip['wave_speed_m_per_s']:.0f} m/s"):
         assert fragment in text, fragment
+    # how much nearer the calibrated brake's force is, and the service wave against 200 m/s
+    gaps = sorted(round(abs(100 * (r[F] / exp[F] - 1)) - abs(100 * (cal[F] / exp[F] - 1)))
+                  for r in (pn, ip))
+    assert (f"nearer the experiment by {gaps[0]}-{gaps[1]} points" if gaps[0] != gaps[1]
+            else f"nearer the experiment by about {gaps[0]} points") in text
+    fast = f"{100 * (pn['wave_speed_m_per_s'] / 200 - 1):+.0f} %"
+    assert f"{fast} on the issue's reference simulator's 200 m/s" in text
+    assert f"The service wave's {fast} is the place" in text
+
+
+def test_the_laws_emergency_waves_quoted_are_the_committed_runs():
+    """docs/validation.md's decision for the heat-transfer law quotes the three laws' emergency
+    waves (pneumatic_brake*.json), and by them it validates (250-300 m/s) where the
+    isothermal gas does not."""
+    res = ROOT / "docs" / "results"
+    wave = {law: json.loads((res / f"pneumatic_brake{tail}.json").read_text())["emergency"][
+        "pneumatic"]["wave_speed_m_per_s"] for law, tail in (
+        ("heat-transfer", ""), ("isothermal", "_polytropic"), ("adiabatic", "_adiabatic"))}
+    doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    assert (f"its emergency wave, {wave['heat-transfer']:.0f} m/s, is inside the 250-300 m/s "
+            f"target") in doc
+    assert f"where the isothermal gas's {wave['isothermal']:.0f} m/s is not" in doc
+    assert f"The adiabatic gas reaches the target too ({wave['adiabatic']:.0f} m/s)" in doc
+    assert 250 <= wave["heat-transfer"] <= 300 and 250 <= wave["adiabatic"] <= 300
+    assert wave["isothermal"] < 250
 
 
 def test_the_pneumatic_default_samples_table_is_the_committed_runs():
@@ -518,6 +543,226 @@ def test_one_pipe_cell_at_order_two_quoted_is_its_run():
     assert (f"the emergency's integration {one['integration_s']:.1f} against "
             f"{two['integration_s']:.1f} s on the wall clock, {cpu} % less CPU time, its "
             f"largest force {force:+.1f} %") in doc
-    # the two-cell run is the validated emergency at order 2
+    # the one-cell run is the validated emergency at order 2 (the default since)
     done = json.loads((ROOT / "docs" / "results" / "pneumatic_brake.json").read_text())
-    assert two["solver_steps"] == done["emergency"]["pneumatic"]["solver_steps"]
+    assert one["solver_steps"] == done["emergency"]["pneumatic"]["solver_steps"]
+    # the benchmark's emergency scaled by that run, and the convergence run's load
+    bench = json.loads((ROOT / "benchmarks" / "results" / "bench_pneumatic.json").read_text())
+    ratio = {x["study"]: x for x in bench["summary"]}["emergency-braking"][
+        "ratio_to_calibrated"] * one["integration_s"] / two["integration_s"]
+    conv = json.loads((ROOT / "benchmarks" / "results" / "pipe_cells_convergence.json")
+                      .read_text())
+    loads = [x for r in conv["runs"] + conv["calibrated"] for x in r["load"]]
+    assert (f"this benchmark's emergency would be at about {ratio:.1f}x the calibrated "
+            "brake's on the wall clock") in doc
+    assert f"at a load of {min(loads):.1f}-{max(loads):.1f}, too loaded" in doc
+
+
+def _convergence_fragments():
+    """docs/architecture.md's "Cells per vehicle" on the brake: one cell per vehicle against
+    four (benchmarks/pipe_cells.py, pipe_cells_convergence.json), each the largest
+    difference in per cent over the runs it names."""
+    data = json.loads((ROOT / "benchmarks" / "results" / "pipe_cells_convergence.json")
+                      .read_text())
+    assert data["finest_cells_per_vehicle"] == 4
+    d = {(r["cells_per_vehicle"], r["case"]): r["minus_finest_percent"] for r in data["runs"]}
+    trains = [d[(1, c)] for c in ("full-service", "emergency")]
+
+    def most(keys, runs=trains):
+        return f"{max(abs(r[k]) for r in runs for k in keys):.1f} %"
+
+    return {"CONV_DISTANCE": most(["braking_distance_m"]),
+            "CONV_FS_FORCE": f"{d[(1, 'full-service')]['max_coupler_force_kN']:+.1f} %",
+            "CONV_FS_FORCE_2": f"{d[(2, 'full-service')]['max_coupler_force_kN']:+.2f} %",
+            "CONV_EM_FORCE": f"{d[(1, 'emergency')]['max_coupler_force_kN']:+.1f} %",
+            "CONV_WAVE": most(["wave_speed_m_per_s"]),
+            "CONV_DROP": most(["drop_first_s", "drop_last_s"]),
+            "CONV_SPREAD": most(["cylinder_half_spread_s"]),
+            "CONV_30CAR": most(list(d[(1, "reference_30car")]), [d[(1, "reference_30car")]])}
+
+
+def test_one_pipe_cell_against_four_quoted_is_the_convergence_run():
+    """One cell per vehicle, the default, against four: the differences docs/architecture.md
+    quotes, each inside the ~2 % of a full-service peak; two cells move each figure at most
+    0.6 times as far as one cell (first order) but the full-service peak, path-dependent;
+    the one-cell runs are the validated ones (docs/results/)."""
+    from ltdmodel.components.brakes.pneumatic.system import CELLS_PER_VEHICLE
+
+    import benchmarks.reference_30car as ref
+
+    doc = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
+    start = doc.index("On the brake built from it (`PYTHONPATH=. python benchmarks/pipe_cells.py`")
+    text = doc[start:doc.index("**The brake built from it**", start)]
+    f = _convergence_fragments()
+    for key, by in (("CONV_DISTANCE", "distances by at most "),
+                    ("CONV_FS_FORCE", "full-service peak force by "),
+                    ("CONV_FS_FORCE_2", "force ("),
+                    ("CONV_EM_FORCE", "emergency peak by "),
+                    ("CONV_WAVE", "waves by at most "),
+                    ("CONV_DROP", "last wagon by at most "),
+                    ("CONV_SPREAD", "head to tail by at most "),
+                    ("CONV_30CAR", "figures by at most ")):
+        assert by + f[key] in text, key
+    runs = json.loads((ROOT / "benchmarks" / "results" / "pipe_cells_convergence.json")
+                      .read_text())["runs"]
+    d = {(r["cells_per_vehicle"], r["case"]): r for r in runs}
+    for (cells, case), r in d.items():
+        assert all(abs(x) < 2.5 for x in r["minus_finest_percent"].values()), (cells, case)
+        if cells == 2:
+            for k, x in r["minus_finest_percent"].items():
+                if (case, k) != ("full-service", "max_coupler_force_kN"):
+                    assert abs(x) <= 0.6 * abs(d[(1, case)]["minus_finest_percent"][k]) \
+                        + 1e-3, (case, k)
+    assert CELLS_PER_VEHICLE == 1
+    done = json.loads((ROOT / "docs" / "results" / "pneumatic_brake.json").read_text())
+    for case in ("full-service", "emergency"):
+        one, pn = d[(1, case)], done[case]["pneumatic"]
+        assert (one["solver_steps"], one["max_coupler_force_kN"]) == (
+            pn["solver_steps"], pn["max_coupler_force_kN"]), case
+    ref30 = json.loads(ref.OUT.read_text())["pneumatic"]
+    assert all(d[(1, "reference_30car")][k] == ref30[k] for k in ref.REFERENCE)
+
+
+def _switch_fragments(data):
+    """docs/validation.md "Rerun at one pipe cell per vehicle": each Table 3 and 30-car
+    figure's distance from its reference, with one cell and with two
+    (benchmarks/results/pipe_cells_switch.json)."""
+    import benchmarks.pipe_cells_switch as switch
+
+    def pct(label, run):
+        return f"{100 * (data[run][label] / switch.reference(label) - 1):+.1f} %"
+
+    out = []
+    for label, name in (("full service: distance (m)", "distance"),
+                        ("full service: time (s)", "time"),
+                        ("full service: largest force (kN)", "largest force"),
+                        ("lookup gears: distance (m)", "distance with the lookup gears"),
+                        ("lookup gears: largest force (kN)", "force with the lookup gears"),
+                        ("30 cars: spread of cylinder_half_time_s (s)", "30-car spread"),
+                        ("30 cars: 10 kPa drop from car 2 to car 30 (s)", "30-car drop")):
+        out.append(f"{name} {pct(label, 'one_cell')} (two cells {pct(label, 'two_cells')})")
+    return out
+
+
+def test_what_one_pipe_cell_moved_is_the_committed_files():
+    """docs/validation.md "Rerun at one pipe cell per vehicle": the table is generated from
+    benchmarks/results/pipe_cells_switch.json, whose one-cell column is today's committed
+    results, and the prose's distances from Table 3 and the 30-car reference are its."""
+    import benchmarks.pipe_cells_switch as switch
+
+    data = json.loads(switch.OUT.read_text())
+    doc = switch.DOC.read_text()
+    block = doc[doc.index(switch.BEGIN) + len(switch.BEGIN):doc.index(switch.END)]
+    assert block.strip() == switch.render(data)
+    assert data["one_cell"] == switch.figures(switch.current)
+    text = " ".join(doc.split())
+    for fragment in _switch_fragments(data):
+        assert fragment in text, fragment
+    points = max(abs(100 * (data["one_cell"][k] - data["two_cells"][k]) / switch.reference(k))
+                 for k in ("full service: distance (m)", "full service: time (s)",
+                           "full service: largest force (kN)", "lookup gears: distance (m)",
+                           "lookup gears: largest force (kN)"))
+    assert f"agreement with Table 3 moves by at most {points:.1f} points" in text
+    nearer = [100 * (abs(data["two_cells"][k] / switch.reference(k) - 1)
+                     - abs(data["one_cell"][k] / switch.reference(k) - 1))
+              for k in ("30 cars: spread of cylinder_half_time_s (s)",
+                        "30 cars: 10 kPa drop from car 2 to car 30 (s)")]
+    assert all(0.5 < x < 1.5 for x in nearer) and "about a point nearer" in text
+    refs = [{(r["case"], r["run"]): r for r in json.loads(
+        (ROOT / "benchmarks" / "results" / f"bdf_order_accuracy{tail}.json").read_text())[
+        "rows"]}[("full-service", "reference")]["max_coupler_force_kN"]
+        for tail in ("_two_cells", "")]
+    assert f"largest force went from {refs[0]:,.1f} to {refs[1]:,.1f} kN" in " ".join(
+        text.split())
+
+
+def _cycle_runs():
+    res = ROOT / "docs" / "results"
+    return [json.loads((res / f).read_text()) for f in (
+        "cycle_braking_wedge.json", "cycle_braking_wedge_pneumatic.json",
+        "descent_cycle_braking_wedge.json", "descent_cycle_braking_wedge_pneumatic.json")]
+
+
+def _cycle_fragments():
+    """docs/validation.md "Cycle braking with the pneumatic brake": the prose's numbers from
+    the four runs' JSON and bdf_order_energy{,_two_cells}.json."""
+    c0, c1, d0, d1 = _cycle_runs()
+    drop0, drop1 = c0["pipe_drop_time_s"], c1["pipe_drop_time_s"]
+    e = {name: {r["run"]: 100 * r["energy_balance_error"] for r in json.loads(
+        (ROOT / "benchmarks" / "results" / f"{name}.json").read_text())["rows"]}
+        for name in ("bdf_order_energy", "bdf_order_energy_two_cells")}
+    cycle4 = (d1["cycles"][3]["max_buff_kN"], d0["cycles"][3]["max_buff_kN"])
+    return [
+        f"Its pipe drop reaches the first wagon after {drop1[0]:.1f} s and the last after "
+        f"{drop1[-1]:.1f} s (calibrated {drop0[0]:.1f} and {drop0[-1]:.1f} s",
+        f"the air brake takes {-c1['energy_MJ']['air_brake']:,.0f} MJ against "
+        f"{-c0['energy_MJ']['air_brake']:,.0f} MJ over the 250 s",
+        f"(kinetic change {c1['energy_MJ']['kinetic_change']:,.0f} MJ against "
+        f"{c0['energy_MJ']['kinetic_change']:,.0f} MJ)",
+        f"the air brake takes {-d1['energy_MJ']['air_brake']:,.0f} MJ against "
+        f"{-d0['energy_MJ']['air_brake']:,.0f}, the train",
+        f"{cycle4[0]:,.0f} against {cycle4[1]:,.0f} kN in cycle 4",
+        f"descent took {d1['solver_steps'] / d0['solver_steps']:.1f} times the calibrated "
+        f"run's IDAS steps ({d1['solver_steps']:,} against {d0['solver_steps']:,};",
+        f"error was {e['bdf_order_energy_two_cells']['order 2']:.3f} % at order 2 against "
+        f"{e['bdf_order_energy_two_cells']['order 5']:.3f} % at order 5",
+        f"with one cell {e['bdf_order_energy']['order 2']:+.4f} % at order 2 (the table's) "
+        f"against {e['bdf_order_energy']['order 5']:+.4f} % at order 5 and "
+        f"{e['bdf_order_energy']['reference']:+.5f} % at 100x tighter tolerances"]
+
+
+def test_the_pneumatic_cycle_prose_quotes_the_committed_runs():
+    """The prose of "Cycle braking with the pneumatic brake" quotes the committed runs, and
+    its energy balance errors are inside the study's 0.5 % bound."""
+    doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    start = doc.index("### Cycle braking with the pneumatic brake")
+    text = doc[start:doc.index("### The pipe's thermodynamics", start)]
+    for fragment in _cycle_fragments():
+        assert fragment in text, fragment
+    _, c1, _, d1 = _cycle_runs()
+    assert abs(c1["energy_balance_error"]) < 0.005 and abs(d1["energy_balance_error"]) < 0.005
+
+
+def _bdf_fragments():
+    """docs/validation.md "Rerun at BDF order 2": the full-service peak's distance from the
+    reference at 100x tighter tolerances, one cell per vehicle (the table's) and two."""
+    def rows(tail):
+        path = ROOT / "benchmarks" / "results" / f"bdf_order_accuracy{tail}.json"
+        return {(r["case"], r["run"]): r for r in json.loads(path.read_text())["rows"]}
+
+    def above(rs):
+        ref = rs[("full-service", "reference")]["max_coupler_force_kN"]
+        return [100 * rs[("full-service", o)]["error"]["max_coupler_force_kN"] / ref
+                for o in ("order 5", "order 2", "reference order 2")]
+
+    ht, iso = rows(""), rows("_polytropic")
+    ht2, iso2 = rows("_two_cells"), rows("_polytropic_two_cells")
+    (p5, p2, pr), (i5, i2, _) = above(ht), above(iso)
+    (q5, q2, _), (j5, j2, _) = above(ht2), above(iso2)
+    e = {o: ht[("full-service", o)]["error"]["max_coupler_force_kN"] for o in ("order 5",
+                                                                              "order 2")}
+    two = iso2[("full-service", "order 2")]
+    return [f"both orders' largest force lies {min(p5, p2):.1f}-{max(p5, p2):.1f} % above the "
+            f"reference's ({e['order 2']:+.1f} kN at order 2 against {e['order 5']:+.1f} at "
+            f"order 5; the two references, at orders 5 and 2, within {abs(pr):.1f} % of each "
+            f"other), with the isothermal pipe within {max(abs(i5), abs(i2)):.1f} % (with two "
+            f"cells per vehicle {min(q5, q2):.1f}-{max(q5, q2):.1f} % and "
+            f"{max(abs(j5), abs(j2)):.1f} %)",
+            f"against {two['max_coupler_force_kN']:,.1f} kN in {two['steps']:,} with the "
+            "studies' step"], (ht, iso)
+
+
+def test_the_bdf_order_prose_quotes_the_committed_runs():
+    """The prose under the BDF order table quotes its files, and the distances and the
+    cylinders' spreads of the runs at the studies' settings are within 0.1 % of the
+    reference's."""
+    fragments, files = _bdf_fragments()
+    doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    for fragment in fragments:
+        assert fragment in doc, fragment
+    assert "the distances and the cylinders' timings agree to within 0.1 %" in doc
+    for rows in files:
+        for (case, run), r in rows.items():
+            ref = rows[(case, "reference")]
+            for q in ("braking_distance_m", "cylinder_half_spread_s"):
+                assert abs(r["error"][q]) < 1e-3 * ref[q], (case, run, q)
