@@ -15,7 +15,9 @@ from ltdmodel.compiler import grouping, ordering
 TRAINS = {
     "wedge": lambda: build_train("wedge", 6),
     "lookup": lambda: build_train("lookup", 6),
-    "pneumatic": lambda: build_train("wedge", 6, brake="pneumatic"),
+    # two pipe cells per vehicle, the default when its templates and digests were pinned
+    # (one since issue 22's cost session): these pin the passes, not the pipe's resolution
+    "pneumatic": lambda: build_train("wedge", 6, brake="pneumatic", cells_per_vehicle=2),
     "box-tables": lambda: build_train("wedge", 6, tables="box"),
 }
 
