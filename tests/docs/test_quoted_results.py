@@ -176,6 +176,18 @@ def test_the_pneumatic_cost_paragraph_is_the_committed_benchmark():
         assert fragment in doc, fragment
 
 
+def test_the_two_cell_emergency_quoted_is_its_committed_run():
+    """The Cost paragraph's emergency with two pipe cells per vehicle (the default before
+    one cell) is benchmarks/results/bench_pneumatic_two_cells.json's, the ratio it missed."""
+    bench = json.loads((ROOT / "benchmarks" / "results" / "bench_pneumatic_two_cells.json"
+                        ).read_text())
+    doc = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    emergency = _cost_fragments(bench)[2]
+    assert "(target 3x: not met)" in emergency and emergency in doc
+    assert "a load of 1.2-1.4)" in doc and _cost_fragments(bench)[4].endswith(
+        "1.2-1.4 on its 2 cores")
+
+
 def test_the_isothermal_second_pass_quoted_is_its_committed_run():
     """The isothermal pipe's CPU-time figures of the "Cost" paragraph are those of
     benchmarks/results/bench_pneumatic_isothermal_pass2.json (the run before the default
@@ -531,7 +543,7 @@ def test_the_grid_memory_quoted_is_the_committed_run():
 
 
 def test_one_pipe_cell_at_order_two_quoted_is_its_run():
-    """The "Cost" paragraph's next lever: one pipe cell per vehicle at BDF order 2
+    """The "Cost" paragraph's lever taken: one pipe cell per vehicle at BDF order 2
     (benchmarks/pipe_cells.py benchmarks/results/pipe_cells_order2.json)."""
     runs = json.loads((ROOT / "benchmarks" / "results" / "pipe_cells_order2.json")
                       .read_text())["runs"]
@@ -546,16 +558,10 @@ def test_one_pipe_cell_at_order_two_quoted_is_its_run():
     # the one-cell run is the validated emergency at order 2 (the default since)
     done = json.loads((ROOT / "docs" / "results" / "pneumatic_brake.json").read_text())
     assert one["solver_steps"] == done["emergency"]["pneumatic"]["solver_steps"]
-    # the benchmark's emergency scaled by that run, and the convergence run's load
+    # ... and the benchmark's (the same steps: the same run on another day)
     bench = json.loads((ROOT / "benchmarks" / "results" / "bench_pneumatic.json").read_text())
-    ratio = {x["study"]: x for x in bench["summary"]}["emergency-braking"][
-        "ratio_to_calibrated"] * one["integration_s"] / two["integration_s"]
-    conv = json.loads((ROOT / "benchmarks" / "results" / "pipe_cells_convergence.json")
-                      .read_text())
-    loads = [x for r in conv["runs"] + conv["calibrated"] for x in r["load"]]
-    assert (f"this benchmark's emergency would be at about {ratio:.1f}x the calibrated "
-            "brake's on the wall clock") in doc
-    assert f"at a load of {min(loads):.1f}-{max(loads):.1f}, too loaded" in doc
+    runs = {(r["study"], r["brake"]): r for r in bench["runs"]}
+    assert runs[("emergency-braking", "pneumatic")]["solver_steps"] == one["solver_steps"]
 
 
 def _convergence_fragments():
