@@ -88,7 +88,8 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
     None) or ``t_end`` within it; t_end: default T_END without a replay;
     figures: the caller will draw the figures (:func:`plots`): matplotlib is imported
     while the train integrates (:func:`preload_figures`);
-    options: IDAS options over the train tolerances.  Returns (train, result, summary);
+    options: IDAS options over the train tolerances (and ``keep_integrator``,
+    ltdmodel.solvers.simulate: False unless given).  Returns (train, result, summary);
     the summary's run times (ltdmodel.solvers.timing) count the summary as post-processing,
     and a caller that writes files or figures adds its own (``ltd simulate`` does)."""
     tb = _time.perf_counter()
@@ -100,7 +101,10 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
     if figures:
         preload_figures()
     mark_idle()  # how idle the machine is while this integrates: forked.default_workers
-    res = train.simulate(t_end, dt=dt, progress=progress, **options)
+    # one run: its integrator (and CasADi's output pattern, the trajectory's size) is freed
+    # before the outputs, not carried through the summary, the CSV and the figures
+    res = train.simulate(t_end, dt=dt, progress=progress,
+                         **{"keep_integrator": False, **options})
     tp = _time.perf_counter()
     summary = summarise(train, res)
     if train.ignored_parameters:

@@ -225,9 +225,11 @@ def dae_for(model, codegen=None):
     return backend(model, codegen)[0]
 
 
-def integrator(model, t, codegen=None, **options):
+def integrator(model, t, codegen=None, *, cache=True, **options):
     """The cached CasADi IDAS integrator of ``model`` on the output grid ``t``
-    (``codegen``: see :func:`dae_for`; first step: see the module docstring)."""
+    (``codegen``: see :func:`dae_for`; first step: see the module docstring).  With
+    ``cache`` False, one built for the caller alone (the cached one if there is one): it
+    is freed with the caller's last reference (:func:`simulate`'s ``keep_integrator``)."""
     t = np.asarray(t, dtype=float)
     opts = solver_options(model, _with_first_step(options, t))
     cg = use_codegen(model, codegen)
@@ -238,7 +240,10 @@ def integrator(model, t, codegen=None, **options):
         return ca.integrator(f"{model.name}_idas", "idas", dae_for(model, codegen),
                              float(t[0]), [float(v) for v in t], opts)
 
+    if not cache and key not in model._cache:
+        return build()
     return model.function(key, build)
+
 
 
 def segment_integrator(model, n, **options):
@@ -294,7 +299,8 @@ def check_initial(model, x0, z0, p, t0, initial):
             )
 
 
-def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None, **options):
+def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None,
+             keep_integrator=True, **options):
     """Integrate ``model`` over the output times ``t`` (s, increasing; ``t[0]`` is the
     start).
 
@@ -316,6 +322,11 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
     ``step0``: IDAS's first step (s; default
     ``STEP0_FRACTION`` of the time span, so that the output grid does not change the
     trajectory).
+    ``keep_integrator``: keep the integrator in the model's cache for the next run on the
+    same grid (the default: a sweep builds it once); False frees it when the run ends,
+    before the Result is made: CasADi's integrator over ``n`` output times holds a dense
+    output pattern as large as the trajectory (8 bytes per value), which a one-off run
+    (``ltd simulate``) would otherwise carry through its outputs, CSV and figures.
     Returns a :class:`~ltdmodel.solvers.result.Result`.
     """
     t = np.asarray(t, dtype=float).ravel()
@@ -333,7 +344,7 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
 
     options = _with_first_step(options, t)
     tb = _time.perf_counter()
-    F = integrator(model, t, codegen=codegen, **options)
+    F = integrator(model, t, codegen=codegen, cache=keep_integrator, **options)
     build_time = _time.perf_counter() - tb
 
     tw, tc = _time.perf_counter(), _time.process_time()
@@ -350,6 +361,7 @@ def simulate(model, t, params=None, initial=None, *, progress=None, codegen=None
     X, Z = run.out["xf"], run.out["zf"]
     stats = _stats(run.stats(), options.get("record_time", False))
     wall, cpu = _time.perf_counter() - tw, _time.process_time() - tc
+    del run, F  # with keep_integrator False, the integrator and its pattern are freed here
     stats.update(backend(model, codegen)[1])
     X *= nom[:, None]  # in place: the run's own buffer, no second copy of the trajectory
     res = Result(model, t, X, Z, p, stats=stats, wall_time=wall, build_time=build_time,
