@@ -1,16 +1,18 @@
 """Where the resident memory of one ``ltd simulate`` process goes, phase by phase.
 
 tracemalloc does not see CasADi's C++ allocations, so this reads the kernel's counters:
-at every boundary of a phase (the entry and the exit of the functions of PHASES, wrapped
-here, nested phases closing their parent's segment) it records the process's resident set
-(``VmRSS``) and the peak since the last boundary (``VmHWM``, reset at every boundary by
-writing 5 to ``/proc/self/clear_refs``), so each segment's peak is its own.  The peak of
-the run is the largest segment peak (``ru_maxrss`` is reset too and is not read).  Forked
-children (the CSV's second part, the figures) are not counted: their resident pages are
-mostly the parent's, shared.
+at every boundary of a phase (the entry and the exit of the functions main() wraps: the
+train build, the compile, the integrator, the run, the summary, the CSV, the figures) it
+records the process's resident set (``VmRSS``) and the peak since the last boundary
+(``VmHWM``, reset at every boundary by writing 5 to ``/proc/self/clear_refs``), so each
+segment's peak is its own.  The peak of the run is the largest segment peak
+(``ru_maxrss`` is reset too and is not read).  Forked children (the CSV's second part,
+the figures) are not counted: their resident pages are mostly the parent's, shared.
 
 Usage: PYTHONPATH=TREE python benchmarks/runmem8_phases.py SIMULATE-ARGS...  prints one
-JSON object: {"segments": [[label, peak_MB, rss_MB_at_end], ...], "peak_MB": ...}.
+JSON object: {"segments": [[label, peak_MB, rss_MB_at_end], ...], "peak_MB": ...,
+"trajectory_sha256": [...], "summary": the command's --json (its peak_memory_MB, read
+from ``ru_maxrss`` after the resets, is not the run's peak: ``peak_MB`` is)}.
 Measurement only (benchmarks/runmem8.py runs it on the trees it compares).
 """
 
@@ -111,6 +113,9 @@ if __name__ == "__main__":
     import contextlib
     import io
 
-    with contextlib.redirect_stdout(io.StringIO()):
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
         out = main(sys.argv[1:])
+    if "--json" in sys.argv:  # the command's summary (its peak_memory_MB: see above)
+        out["summary"] = json.loads(text.getvalue()[text.getvalue().index("{"):])
     print(json.dumps(out))

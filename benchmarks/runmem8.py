@@ -1,0 +1,289 @@
+"""The peak memory of a long ``ltd simulate`` run (issues 22/23), before and after the
+integrator is freed when its run ends (``simulate(keep_integrator=False)``, run_consist).
+
+(a) ``ltd simulate CONSIST --t-end T --brake B --csv FILE --json`` (default CSV columns),
+``--no-plots`` and with the figures, on the base commit (``--base``, git archive) and on
+this tree, alternately in fresh processes: each run through benchmarks/runmem8_phases.py
+(the resident memory phase by phase from /proc/self/status, the sha256 of the
+trajectory: the same run bit for bit) and once plainly (the summary's own
+``peak_memory_MB``, ``ru_maxrss``); the summary's times, the load.  Cases: freight_30
+(1,100 s) with both brakes and the 30-minute route (shuohuang_1p1_drive, 1,800 s)
+calibrated; ``--pneumatic-30min`` adds it with the pneumatic brake (~5 min a run).
+
+(b) ``--segments``, measured, not adopted: the alternative that bounds CasADi's output
+pattern, IDAS restarted every ``M`` output intervals (one integrator per segment, built at
+its start: a restart at order 1 and the first step, the trajectory moved at the
+tolerance's level), against the single integration, each in a fresh process of this tree:
+the integration's peak memory, wall and CPU time (segments' construction included and
+apart), IDAS steps, the distance and the largest forces; beside them the single
+integration with its first step one ulp smaller (M -1): how far the path moves anyway.
+
+Usage: PYTHONPATH=. python benchmarks/runmem8.py [--segments] [--pneumatic-30min]
+(writes benchmarks/results/runmem8.{json,txt}).  Measurement only.
+"""
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).parents[1]
+OUT = ROOT / "benchmarks" / "results" / "runmem8"
+PHASES = ROOT / "benchmarks" / "runmem8_phases.py"
+#: name -> (consist, t_end s, brake, modes)
+CASES = {
+    "freight_30 calibrated": ("freight_30", 1100.0, "calibrated", ("no-plots", "figures")),
+    "freight_30 pneumatic": ("freight_30", 1100.0, "pneumatic", ("no-plots", "figures")),
+    "shuohuang_1p1_drive calibrated": ("shuohuang_1p1_drive", 1800.0, "calibrated",
+                                       ("no-plots",)),
+}
+PNEUMATIC_30MIN = {"shuohuang_1p1_drive pneumatic": ("shuohuang_1p1_drive", 1800.0,
+                                                     "pneumatic", ("no-plots",))}
+#: the summary's keys recorded
+KEYS = ("build_time_s", "integration_time_s", "postprocess_time_s", "total_time_s",
+        "peak_memory_MB", "distance_m", "max_draft_kN", "max_buff_kN", "solver_steps")
+#: output intervals per segment of (b)
+SEGMENTS = (2000, 6000)
+SEGMENT_CASES = ("freight_30 pneumatic", "shuohuang_1p1_drive calibrated")
+
+
+def base_tree(commit, folder):
+    """The files of ``commit`` under ``folder`` (git archive)."""
+    archive = Path(folder) / "base.tar"
+    subprocess.run(["git", "archive", "-o", str(archive), commit], cwd=ROOT, check=True)
+    with tarfile.open(archive) as tar:
+        tar.extractall(Path(folder) / "base", filter="data")
+    return Path(folder) / "base"
+
+
+def simulate_args(case, mode, tmp):
+    consist, t_end, brake, _ = {**CASES, **PNEUMATIC_30MIN}[case]
+    args = [str(ROOT / "studies" / "consists" / f"{consist}.toml"), "--t-end", f"{t_end:g}",
+            "--brake", brake, "--csv", str(Path(tmp) / "run.csv"), "--json"]
+    return args + (["--no-plots"] if mode == "no-plots" else ["--out", str(Path(tmp) / "fig")])
+
+
+def child(cmd, tree):
+    """Run ``cmd`` in ``tree`` (PYTHONPATH, cwd): (stdout, wall s, CPU s of the child,
+    load before)."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    load = os.getloadavg()[0]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    w = time.perf_counter()
+    done = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - w
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)}: {done.stderr.strip()[-2000:]}")
+    cpu = r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime
+    return done.stdout, round(wall, 3), round(cpu, 3), round(load, 2)
+
+
+def one_command(case, mode, tree, tmp, plain=True):
+    """One case on ``tree``: the phases' run and (``plain``) the plain run."""
+    args = simulate_args(case, mode, tmp)
+    out, wall, cpu, load = child([sys.executable, str(PHASES), *args], tree)
+    phases = json.loads(out.strip().splitlines()[-1])
+    summary = phases.pop("summary")
+    row = {"phases": phases, "phases_summary": {k: summary.get(k) for k in KEYS},
+           "phases_wall_s": wall, "phases_cpu_s": cpu, "phases_load": load}
+    if not plain:
+        return row
+    out, wall, cpu, load = child([sys.executable, "-m", "ltdmodel.cli", "simulate", *args],
+                                 tree)
+    summary = json.loads(out[out.index("{"):])
+    row.update({"summary": {k: summary.get(k) for k in KEYS}, "wall_s": wall, "cpu_s": cpu,
+                "load": load})
+    return row
+
+
+# -- (b): segments ---------------------------------------------------------------------------
+
+def segment_child(case, m):
+    """In this process: ``case``'s run as one integration (``m`` 0) or in segments of
+    ``m`` output intervals; its costs, peak memory and summary."""
+    import numpy as np
+    from ltdmodel.components.train import run as run_mod
+    from ltdmodel.components.train.spec import TOLERANCES
+
+    import ltdmodel as ltd
+    from ltdmodel.solvers.result import Result
+    from ltdmodel.solvers.simulate import _with_first_step, dae_for, solver_options
+    from ltdmodel.solvers.timing import peak_memory_MB
+
+    consist, t_end, brake, _ = CASES[case]
+    train = run_mod.consist_train(ROOT / "studies" / "consists" / f"{consist}.toml",
+                                  brake=brake)
+    model = ltd.compile(train)
+    t = np.linspace(0.0, t_end, int(round(t_end / 0.05)) + 1)
+    base = peak_memory_MB()
+    w, c = time.perf_counter(), time.process_time()
+    build = 0.0
+    if m <= 0:  # one integration; -1: its first step one ulp smaller (the path's scatter)
+        opts = dict(TOLERANCES)
+        if m < 0:
+            step0 = _with_first_step({}, t)["step0"]
+            opts["step0"] = float(np.nextafter(step0, 0.0))
+        res = ltd.simulate(model, t, progress=False, keep_integrator=False, **opts)
+        build, steps = res.build_time, res.stats["nsteps"]
+    else:
+        import casadi as ca
+
+        opts = solver_options(model, _with_first_step(TOLERANCES, t))  # the whole run's step0
+        dae, nom = dae_for(model), model.state_nominal
+        p = model.parameter_vector(None)
+        X, Z = (np.zeros((k, t.size), order="F") for k in (model.nx, model.nz))
+        x0, z0 = model.state_vector(None) / nom, model.alg_start.copy()
+        steps = 0
+        for a in range(0, t.size - 1, m):
+            b = min(a + m, t.size - 1)
+            tb = time.perf_counter()
+            F = ca.integrator(f"{model.name}_seg", "idas", dae, float(t[a]),
+                              [float(v) for v in t[a:b + 1]], opts)
+            build += time.perf_counter() - tb
+            buf, ev = F.buffer()  # IDAS writes into the trajectory's columns a..b
+            keep = [np.ascontiguousarray(v, float) for v in (x0, z0, p)]
+            for name, v in zip(("x0", "z0", "p"), keep):
+                if v.size:
+                    buf.set_arg(F.index_in(name), memoryview(v))
+            for name, A in (("xf", X), ("zf", Z)):
+                if A.shape[0]:
+                    buf.set_res(F.index_out(name), memoryview(A[:, a:b + 1].ravel(order="F")))
+            ev()
+            if buf.ret() != 0:
+                raise RuntimeError(f"segment {t[a]:g}-{t[b]:g} s failed")
+            steps += int(buf.stats()["nsteps"])
+            x0, z0 = X[:, b].copy(), Z[:, b].copy()
+            del F, buf, ev
+        X *= nom[:, None]
+        res = Result(model, t, X, Z, p, stats={"nsteps": steps}, wall_time=0.0,
+                     build_time=build, options=opts)
+    wall, cpu = time.perf_counter() - w, time.process_time() - c
+    peak = peak_memory_MB()
+    summary = run_mod.summarise(train, res)
+    return {"case": case, "segment_intervals": m, "nx": model.nx, "nz": model.nz,
+            "n_times": int(t.size), "base_MB": round(base, 1), "run_peak_MB": round(peak, 1),
+            "wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "build_s": round(build, 3),
+            "solver_steps": steps, "load": round(os.getloadavg()[0], 2),
+            "distance_m": summary["distance_m"], "max_draft_kN": summary["max_draft_kN"],
+            "max_buff_kN": summary["max_buff_kN"],
+            "final_speed_kmh": summary["final_speed_kmh"],
+            "envelope_draft_kN": summary["envelope_draft_kN"],
+            "envelope_buff_kN": summary["envelope_buff_kN"]}
+
+
+def segment_rows():
+    rows = []
+    for case in SEGMENT_CASES:
+        ref = None
+        for m in (0, -1, *SEGMENTS):
+            out, wall, cpu, load = child([sys.executable, __file__, "--segment-child", case,
+                                          str(m)], ROOT)
+            r = json.loads(out.strip().splitlines()[-1])
+            if m == 0:
+                ref = r
+            r["d_distance_m"] = r["distance_m"] - ref["distance_m"]
+            r["d_max_draft_kN"] = r["max_draft_kN"] - ref["max_draft_kN"]
+            r["d_max_buff_kN"] = r["max_buff_kN"] - ref["max_buff_kN"]
+            r["max_d_envelope_kN"] = max(
+                abs(a - b) for k in ("envelope_draft_kN", "envelope_buff_kN")
+                for a, b in zip(r[k], ref[k]))
+            rows.append({k: v for k, v in r.items() if not k.startswith("envelope")})
+            print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def report(results):
+    lines = [f"runmem8: ltd simulate's peak memory, {results['base']} (before) against "
+             f"{results['head']} (after), fresh processes, 2 shared cores "
+             f"({results['date']})", "",
+             f"{'case':32s} {'mode':9s} {'tree':6s} {'peak MB':>8s} {'ru_maxrss':>9s} "
+             f"{'build':>6s} {'integ':>6s} {'post':>6s} {'total':>6s} {'load':>5s} same"]
+    for r in results["commands"]:
+        for tree in ("before", "after"):
+            x = r[tree]
+            s = x.get("summary", {**x["phases_summary"], "peak_memory_MB": float("nan")})
+            same = (x["phases"]["trajectory_sha256"]
+                    == r["before"]["phases"]["trajectory_sha256"])
+            lines.append(f"{r['case']:32s} {r['mode']:9s} {tree:6s} "
+                         f"{x['phases']['peak_MB']:8.1f} {s['peak_memory_MB']:9.1f} "
+                         f"{s['build_time_s']:6.2f} {s['integration_time_s']:6.2f} "
+                         f"{s['postprocess_time_s']:6.2f} {s['total_time_s']:6.2f} "
+                         f"{x.get('load', x['phases_load']):5.2f} "
+                         f"{'yes' if same else 'NO'}")
+    lines += ["", "phases (after; peak / resident at the end, MB):"]
+    for r in results["commands"]:
+        segs = r["after"]["phases"]["segments"]
+        lines.append(f"  {r['case']} {r['mode']}: " + "; ".join(
+            f"{label} {peak:.0f}/{rss:.0f}" for label, peak, rss in segs
+            if " / after " not in label))
+    if results.get("segments"):
+        lines += ["", "(b) IDAS restarted every M output intervals (M 0: one integration), "
+                  "this tree:",
+                  f"{'case':32s} {'M':>5s} {'peak MB':>8s} {'wall':>7s} {'cpu':>7s} "
+                  f"{'build':>6s} {'steps':>6s} {'d dist m':>9s} {'d draft':>8s} "
+                  f"{'d buff':>8s} {'d env kN':>8s} {'load':>5s}"]
+        for r in results["segments"]:
+            lines.append(f"{r['case']:32s} {r['segment_intervals']:5d} {r['run_peak_MB']:8.1f} "
+                         f"{r['wall_s']:7.2f} {r['cpu_s']:7.2f} {r['build_s']:6.2f} "
+                         f"{r['solver_steps']:6d} {r['d_distance_m']:9.3f} "
+                         f"{r['d_max_draft_kN']:8.3f} {r['d_max_buff_kN']:8.3f} "
+                         f"{r['max_d_envelope_kN']:8.3f} {r['load']:5.2f}")
+    return lines
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", default="d86f525")
+    ap.add_argument("--cases", nargs="+", default=None)
+    ap.add_argument("--segments", action="store_true", help="(b) too")
+    ap.add_argument("--pneumatic-30min", action="store_true")
+    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--segment-child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.segment_child:
+        print(json.dumps(segment_child(args.segment_child[0], int(args.segment_child[1]))))
+        return
+    cases = {**CASES, **(PNEUMATIC_30MIN if args.pneumatic_30min else {})}
+    if args.cases:
+        cases = {k: v for k, v in cases.items() if k in args.cases}
+    results = {"base": args.base, "head": subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+        check=True).stdout.strip(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "commands": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"before": base_tree(args.base, tmp), "after": ROOT}
+        for case in cases:  # the kernels compiled before the runs measured
+            warm = simulate_args(case, "no-plots", tmp)
+            warm[warm.index("--t-end") + 1] = "1"
+            child([sys.executable, "-m", "ltdmodel.cli", "simulate", *warm], ROOT)
+        for case, (_, _, _, modes) in cases.items():
+            for mode in modes:
+                row = {"case": case, "mode": mode}
+                for label, tree in trees.items():
+                    # the 30-minute pneumatic run (~5 min) only through the phases
+                    row[label] = one_command(case, mode, tree, tmp,
+                                             plain=case not in PNEUMATIC_30MIN)
+                    x = row[label]
+                    print(case, mode, label, x["phases"]["peak_MB"], x["phases_summary"],
+                          "load", x["phases_load"], flush=True)
+                results["commands"].append(row)
+    if args.segments:
+        results["segments"] = segment_rows()
+    lines = report(results)
+    print("\n".join(lines))
+    # imported here, not at the top: the children run this file with another tree on
+    # PYTHONPATH, which need not have it
+    from benchmarks.reporting import write_results
+
+    write_results(args.out, lines, results)
+
+
+if __name__ == "__main__":
+    main()
