@@ -238,6 +238,128 @@ def report(results):
     return lines
 
 
+DOC = ROOT / "docs" / "architecture.md"
+BEGIN = "<!-- runmem8:begin (generated: benchmarks/runmem8.py --write-docs) -->"
+END = "<!-- runmem8:end -->"
+
+
+def segment(r, label):
+    """(peak MB, resident MB at its end) of the phase ``label`` of a phases' run."""
+    return next((peak, rss) for name, peak, rss in r["phases"]["segments"] if name == label)
+
+
+def render(results, pneumatic_30min=None):
+    """docs/architecture.md's block: the table of (a) and the prose of its phases and of
+    (b), from the results (and those of ``--pneumatic-30min``, a run of its own)."""
+    rows = results["commands"] + (pneumatic_30min["commands"] if pneumatic_30min else [])
+    lines = ["| `ltd simulate ... --csv --json` | peak before (MB) | after (MB) | "
+             "build / integration / post-processing before (s) | after (s) | "
+             "process CPU before / after (s) | trajectory bit for bit | load |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        b, a = r["before"], r["after"]
+        # the plain run's times where there is one (the 30-minute pneumatic: the phases')
+        tb, ta = (x.get("summary", x["phases_summary"]) for x in (b, a))
+        cb, ca = (x.get("cpu_s", x["phases_cpu_s"]) for x in (b, a))
+        loads = [x.get("load", x["phases_load"]) for x in (b, a)]
+        same = b["phases"]["trajectory_sha256"] == a["phases"]["trajectory_sha256"]
+        lines.append(
+            f"| {r['case']}, {'`--no-plots`' if r['mode'] == 'no-plots' else 'figures'} | "
+            f"{b['phases']['peak_MB']:,.0f} | **{a['phases']['peak_MB']:,.0f}** | "
+            f"{tb['build_time_s']:.1f} / {tb['integration_time_s']:.1f} / "
+            f"{tb['postprocess_time_s']:.1f} | {ta['build_time_s']:.1f} / "
+            f"{ta['integration_time_s']:.1f} / {ta['postprocess_time_s']:.1f} | "
+            f"{cb:.1f} / {ca:.1f} | {'yes' if same else 'NO'} | "
+            f"{min(loads):.1f}-{max(loads):.1f} |")
+    by = {(r["case"], r["mode"]): r for r in rows}
+    f30 = by[("freight_30 pneumatic", "no-plots")]
+    b, a = f30["before"], f30["after"]
+    pattern = segment(a, "integrator")[1] - segment(a, "cli / after compile")[1]
+    traj = segment(a, "the run")[1] - segment(a, "run buffers")[1]
+    text = [
+        "", f"Phase by phase (`benchmarks/runmem8_phases.py`: the resident set and its peak "
+        "from /proc/self/status at each phase's boundaries; freight_30 pneumatic, "
+        "`--no-plots`, after): the imports leave "
+        f"{segment(a, 'imports')[1]:.0f} MB (numpy, CasADi and, through the compiler, scipy), "
+        f"the train build and the compile {segment(a, 'cli / after compile')[1]:.0f} MB; the "
+        f"integrator's construction peaks at {segment(a, 'integrator')[0]:.0f} MB and keeps "
+        f"{pattern:.0f} MB, its output pattern (8 bytes per value of the 499 states x 22,001 "
+        f"times, built through a transient of twice that); the run fills the trajectory, "
+        f"{traj:.0f} MB more: {segment(a, 'the run')[0]:.0f} MB, the peak. Before, the "
+        "integrator stayed in the model's cache through the outputs, which started from "
+        f"{segment(b, 'result')[1]:.0f} MB: the summary peaked at "
+        f"{segment(b, 'summary')[0]:.0f} MB and the CSV at {segment(b, 'csv')[0]:.0f} MB. "
+        "`run_consist` now runs `simulate(keep_integrator=False)` "
+        "(`ltdmodel/solvers/simulate.py`): the integrator is freed when its run ends, before "
+        f"the Result is made, and the outputs start from {segment(a, 'result')[1]:.0f} MB "
+        f"(the summary's peak {segment(a, 'summary')[0]:.0f}, the CSV's "
+        f"{segment(a, 'csv')[0]:.0f} MB). A sweep keeps it (the default, "
+        "`keep_integrator=True`: built once for all its runs on one grid). A long run's peak "
+        "is so its integration's: the trajectory and, beside it, CasADi's pattern as large, "
+        "on top of the build. With the figures, matplotlib, imported during the run so "
+        "that the import overlaps the integration, adds its ~30 MB to that peak (imported "
+        "after the run, it would cost post-processing its import's time instead; not "
+        "done)."]
+    p30 = by.get(("shuohuang_1p1_drive pneumatic", "no-plots"))
+    if p30:
+        b30, a30 = p30["before"]["phases"]["peak_MB"], p30["after"]
+        kept = segment(a30, "integrator")[1] - segment(a30, "cli / after compile")[1]
+        text[-1] += (
+            f" The 30-minute route with the pneumatic brake ({b30:,.0f} -> "
+            f"{a30['phases']['peak_MB']:,.0f} MB) stays above its 1.5 GB target: its "
+            f"integrator keeps {kept:,.0f} MB of pattern, and after the run its summary "
+            f"alone peaks at {segment(a30, 'summary')[0]:,.0f} MB.")
+    text[-1] += (" The times scatter with the machine's load (other sessions, and this "
+                 "benchmark's two runs at once): the integration is the same computation "
+                 "before and after, the same steps to the bit.")
+    segs = results.get("segments") or []
+    if segs:
+        text += ["", "**What would remove the pattern, measured, not adopted** "
+                 "(`benchmarks/runmem8.py --segments`, this tree): IDAS restarted every M "
+                 "output intervals, an integrator built for each segment (a restart at "
+                 "order 1 from the first step), against the one integration (M 0) and beside "
+                 "it the one integration with its first step one ulp smaller (M -1, how far "
+                 "the path moves anyway):", "",
+                 "| run | M | peak of the run (MB) | wall / CPU (s) | of which built (s) | "
+                 "IDAS steps | distance moved (m) | largest draft / buff moved (kN) | "
+                 "largest move of a coupling's envelope (kN) | load |",
+                 "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in segs:
+            text.append(
+                f"| {r['case']} | {r['segment_intervals']:,} | {r['run_peak_MB']:,.0f} | "
+                f"{r['wall_s']:.1f} / {r['cpu_s']:.1f} | {r['build_s']:.1f} | "
+                f"{r['solver_steps']:,} | {r['d_distance_m']:+.2f} | "
+                f"{r['d_max_draft_kN']:+.2f} / {r['d_max_buff_kN']:+.2f} | "
+                f"{r['max_d_envelope_kN']:.2f} | {r['load']:.1f} |")
+        d = {(r["case"], r["segment_intervals"]): r for r in segs}
+        m = min(SEGMENTS)
+        parts = []
+        for case in SEGMENT_CASES:
+            one, ulp, seg = d[(case, 0)], d[(case, -1)], d[(case, m)]
+            parts.append(
+                f"{case}'s peak {one['run_peak_MB']:,.0f} -> {seg['run_peak_MB']:,.0f} MB "
+                f"for {100 * (seg['cpu_s'] / one['cpu_s'] - 1):+.0f} % CPU time, its distance "
+                f"moved by {seg['d_distance_m']:+.1f} m against {ulp['d_distance_m']:+.2f} m "
+                "for one ulp of the first step")
+        text += ["", f"Segments of {m:,} intervals take " + "; ".join(parts) + ". The "
+                 "pattern goes (the peak is the trajectory and one segment's pattern over the "
+                 "build), but the restarts move the trajectory: on the 30-minute calibrated "
+                 "run about as far as the first step's ulp does, on freight_30 with the "
+                 "pneumatic brake far beyond it. So one IDAS integration stays, as "
+                 "ltdmodel.solvers.simulate promises: restarts would move the validated "
+                 "results, and are not taken."]
+    return "\n".join(lines + text)
+
+
+def write_docs():
+    from benchmarks.reporting import replace_block
+
+    results = json.loads(OUT.with_suffix(".json").read_text())
+    extra = OUT.parent / "runmem8_pneumatic_30min.json"
+    replace_block(DOC, BEGIN, END, render(
+        results, json.loads(extra.read_text()) if extra.exists() else None))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", default="d86f525")
@@ -246,7 +368,12 @@ def main(argv=None):
     ap.add_argument("--pneumatic-30min", action="store_true")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--segment-child", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--write-docs", action="store_true", help="only docs/architecture.md's "
+                    "block, from the committed JSON")
     args = ap.parse_args(argv)
+    if args.write_docs:
+        write_docs()
+        return
     if args.segment_child:
         print(json.dumps(segment_child(args.segment_child[0], int(args.segment_child[1]))))
         return

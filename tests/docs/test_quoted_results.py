@@ -521,3 +521,31 @@ def test_one_pipe_cell_at_order_two_quoted_is_its_run():
     # the two-cell run is the validated emergency at order 2
     done = json.loads((ROOT / "docs" / "results" / "pneumatic_brake.json").read_text())
     assert two["solver_steps"] == done["emergency"]["pneumatic"]["solver_steps"]
+
+
+def test_the_run_memory_block_is_that_of_runmem8_json():
+    """docs/architecture.md's "The peak of one run" is generated from
+    benchmarks/results/runmem8.json (and runmem8_pneumatic_30min.json): every pair of runs
+    gave the same trajectory bit for bit, and freeing the integrator lowered every peak."""
+    import benchmarks.runmem8 as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    extra_path = bench.OUT.parent / "runmem8_pneumatic_30min.json"
+    extra = json.loads(extra_path.read_text()) if extra_path.exists() else None
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render(results, extra).strip()
+    for r in results["commands"] + (extra["commands"] if extra else []):
+        b, a = r["before"]["phases"], r["after"]["phases"]
+        assert a["trajectory_sha256"] == b["trajectory_sha256"] and len(a["trajectory_sha256"]) == 1
+        assert a["peak_MB"] < b["peak_MB"]
+    # the prose's reading of (b): restarts move the 30-minute calibrated run about as far
+    # as one ulp of the first step does, freight_30 pneumatic far beyond it
+    seg = {(r["case"], r["segment_intervals"]): r for r in results["segments"]}
+    m = min(bench.SEGMENTS)
+    moved = {c: seg[(c, m)]["d_distance_m"] / seg[(c, -1)]["d_distance_m"]
+             for c in bench.SEGMENT_CASES}
+    assert 0.5 < abs(moved["shuohuang_1p1_drive calibrated"]) < 3
+    assert abs(moved["freight_30 pneumatic"]) > 10
+    assert all(seg[(c, m)]["run_peak_MB"] < seg[(c, 0)]["run_peak_MB"]
+               for c in bench.SEGMENT_CASES)
