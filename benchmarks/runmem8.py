@@ -8,7 +8,9 @@ this tree, alternately in fresh processes: each run through benchmarks/runmem8_p
 trajectory: the same run bit for bit) and once plainly (the summary's own
 ``peak_memory_MB``, ``ru_maxrss``); the summary's times, the load.  Cases: freight_30
 (1,100 s) with both brakes and the 30-minute route (shuohuang_1p1_drive, 1,800 s)
-calibrated; ``--pneumatic-30min`` adds it with the pneumatic brake (~5 min a run).
+calibrated; ``--pneumatic-30min`` adds it with the pneumatic brake (~5 min a run, through
+the phases only), ``--figures-30min`` runs only the 30-minute route calibrated with the
+figures (their results are files of their own, ``--out``; ``--write-docs`` reads them).
 
 (b) ``--segments``, measured, not adopted: the alternative that bounds CasADi's output
 pattern, IDAS restarted every ``M`` output intervals (one integrator per segment, built at
@@ -18,8 +20,10 @@ the integration's peak memory, wall and CPU time (segments' construction include
 apart), IDAS steps, the distance and the largest forces; beside them the single
 integration with its first step one ulp smaller (M -1): how far the path moves anyway.
 
-Usage: PYTHONPATH=. python benchmarks/runmem8.py [--segments] [--pneumatic-30min]
-(writes benchmarks/results/runmem8.{json,txt}).  Measurement only.
+Usage: PYTHONPATH=. python benchmarks/runmem8.py --segments (writes
+benchmarks/results/runmem8.{json,txt}); ... --pneumatic-30min --cases "shuohuang_1p1_drive
+pneumatic" --out benchmarks/results/runmem8_pneumatic_30min; ... --figures-30min --out
+benchmarks/results/runmem8_figures_30min; --write-docs.  Measurement only.
 """
 
 import argparse
@@ -43,6 +47,8 @@ CASES = {
     "shuohuang_1p1_drive calibrated": ("shuohuang_1p1_drive", 1800.0, "calibrated",
                                        ("no-plots",)),
 }
+FIGURES_30MIN = {"shuohuang_1p1_drive calibrated": ("shuohuang_1p1_drive", 1800.0,
+                                                    "calibrated", ("figures",))}
 PNEUMATIC_30MIN = {"shuohuang_1p1_drive pneumatic": ("shuohuang_1p1_drive", 1800.0,
                                                      "pneumatic", ("no-plots",))}
 #: the summary's keys recorded
@@ -248,10 +254,20 @@ def segment(r, label):
     return next((peak, rss) for name, peak, rss in r["phases"]["segments"] if name == label)
 
 
-def render(results, pneumatic_30min=None):
+#: the results of the runs of their own (``--figures-30min``, ``--pneumatic-30min``)
+EXTRAS = ("runmem8_figures_30min.json", "runmem8_pneumatic_30min.json")
+
+
+def extras():
+    """The committed results of EXTRAS that exist."""
+    paths = [OUT.parent / name for name in EXTRAS]
+    return [json.loads(p.read_text()) for p in paths if p.exists()]
+
+
+def render(results, more=()):
     """docs/architecture.md's block: the table of (a) and the prose of its phases and of
-    (b), from the results (and those of ``--pneumatic-30min``, a run of its own)."""
-    rows = results["commands"] + (pneumatic_30min["commands"] if pneumatic_30min else [])
+    (b), from the results (and ``more``: those of the runs of their own, EXTRAS)."""
+    rows = results["commands"] + [r for m in more for r in m["commands"]]
     lines = ["| `ltd simulate ... --csv --json` | peak before (MB) | after (MB) | "
              "build / integration / post-processing before (s) | after (s) | "
              "process CPU before / after (s) | trajectory bit for bit | load |",
@@ -355,9 +371,7 @@ def write_docs():
     from benchmarks.reporting import replace_block
 
     results = json.loads(OUT.with_suffix(".json").read_text())
-    extra = OUT.parent / "runmem8_pneumatic_30min.json"
-    replace_block(DOC, BEGIN, END, render(
-        results, json.loads(extra.read_text()) if extra.exists() else None))
+    replace_block(DOC, BEGIN, END, render(results, extras()))
 
 
 def main(argv=None):
@@ -366,6 +380,8 @@ def main(argv=None):
     ap.add_argument("--cases", nargs="+", default=None)
     ap.add_argument("--segments", action="store_true", help="(b) too")
     ap.add_argument("--pneumatic-30min", action="store_true")
+    ap.add_argument("--figures-30min", action="store_true", help="only the 30-minute "
+                    "route calibrated with the figures")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--segment-child", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--write-docs", action="store_true", help="only docs/architecture.md's "
@@ -378,6 +394,8 @@ def main(argv=None):
         print(json.dumps(segment_child(args.segment_child[0], int(args.segment_child[1]))))
         return
     cases = {**CASES, **(PNEUMATIC_30MIN if args.pneumatic_30min else {})}
+    if args.figures_30min:
+        cases = FIGURES_30MIN
     if args.cases:
         cases = {k: v for k, v in cases.items() if k in args.cases}
     results = {"base": args.base, "head": subprocess.run(

@@ -525,17 +525,16 @@ def test_one_pipe_cell_at_order_two_quoted_is_its_run():
 
 def test_the_run_memory_block_is_that_of_runmem8_json():
     """docs/architecture.md's "The peak of one run" is generated from
-    benchmarks/results/runmem8.json (and runmem8_pneumatic_30min.json): every pair of runs
-    gave the same trajectory bit for bit, and freeing the integrator lowered every peak."""
+    benchmarks/results/runmem8.json (and the runs of their own, runmem8.EXTRAS): every pair
+    of runs gave the same trajectory bit for bit, and freeing the integrator lowered every
+    peak."""
     import benchmarks.runmem8 as bench
 
-    results = json.loads(bench.OUT.with_suffix(".json").read_text())
-    extra_path = bench.OUT.parent / "runmem8_pneumatic_30min.json"
-    extra = json.loads(extra_path.read_text()) if extra_path.exists() else None
+    results, more = json.loads(bench.OUT.with_suffix(".json").read_text()), bench.extras()
     doc = bench.DOC.read_text()
     block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
-    assert block.strip() == bench.render(results, extra).strip()
-    for r in results["commands"] + (extra["commands"] if extra else []):
+    assert block.strip() == bench.render(results, more).strip()
+    for r in results["commands"] + [r for m in more for r in m["commands"]]:
         b, a = r["before"]["phases"], r["after"]["phases"]
         assert a["trajectory_sha256"] == b["trajectory_sha256"] and len(a["trajectory_sha256"]) == 1
         assert a["peak_MB"] < b["peak_MB"]
