@@ -788,3 +788,30 @@ def test_the_pneumatic_instances_table_is_that_of_pnbind8_json():
              for r in results["cases"].values()]
     text = " ".join(doc.split())
     assert f"on a model {min(sizes):.1f}-{max(sizes):.1f} times larger" in text
+
+
+def test_the_run_memory_block_is_that_of_runmem8_json():
+    """docs/architecture.md's "The peak of one run" is generated from
+    benchmarks/results/runmem8.json (and the runs of their own, runmem8.EXTRAS): every pair
+    of runs gave the same trajectory bit for bit, and freeing the integrator lowered every
+    peak."""
+    import benchmarks.runmem8 as bench
+
+    results, more = json.loads(bench.OUT.with_suffix(".json").read_text()), bench.extras()
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render(results, more).strip()
+    for r in results["commands"] + [r for m in more for r in m["commands"]]:
+        b, a = r["before"]["phases"], r["after"]["phases"]
+        assert a["trajectory_sha256"] == b["trajectory_sha256"] and len(a["trajectory_sha256"]) == 1
+        assert a["peak_MB"] < b["peak_MB"]
+    # the prose's reading of (b): restarts move the 30-minute calibrated run about as far
+    # as one ulp of the first step does, freight_30 pneumatic far beyond it
+    seg = {(r["case"], r["segment_intervals"]): r for r in results["segments"]}
+    m = min(bench.SEGMENTS)
+    moved = {c: seg[(c, m)]["d_distance_m"] / seg[(c, -1)]["d_distance_m"]
+             for c in bench.SEGMENT_CASES}
+    assert 0.5 < abs(moved["shuohuang_1p1_drive calibrated"]) < 3
+    assert abs(moved["freight_30 pneumatic"]) > 10
+    assert all(seg[(c, m)]["run_peak_MB"] < seg[(c, 0)]["run_peak_MB"]
+               for c in bench.SEGMENT_CASES)
