@@ -23,9 +23,12 @@ Layout (``studies/consists/shuohuang_1p1.toml`` is the paper's 1+1 train)::
     apply_time_constant_s = 8.0
     release_time_constant_s = 10.0
     brake_scale = 1.0
-    model = "pneumatic"               # the brake model: "calibrated" (default) or "pneumatic"
-                                      # (components.brakes.pneumatic; the calibrated keys
-                                      # above are then errors: they have no effect)
+    model = "pneumatic"               # the brake model: "pneumatic" (components.brakes.
+                                      # pneumatic; the calibrated keys above are then
+                                      # errors: they have no effect) or "calibrated"; without
+                                      # it "pneumatic", unless the file gives keys of the
+                                      # calibrated law or its train has no locomotive or no
+                                      # [pneumatic] brake data (_brake_model)
     loco_brake = true                 # with brake commands: the locomotives' own brake
                                       # (components.brakes.loco_brake, sized by the loco_*
                                       # defaults of components.train.spec), which "independent"
@@ -127,7 +130,9 @@ from ltdmodel.components.train.schedule import Command
 from ltdmodel.components.train.spec import (
     ALIASES,
     BRAKE_MODELS,
+    CALIBRATED_LAW,
     LOADS,
+    PARAMETERS,
     ROLE_ALIASES,
     ROLES,
     VehicleSpec,
@@ -287,7 +292,29 @@ def load_consist(path, catalogue=None):
         track=_route(data, path.parent), schedule=schedule, s0=data["initial_position_m"],
         start=data["start"], brake_commands=commands, loco_brake=loco_brake,
         individual=tuple((data["couplings"] or {}).get("individual") or ()),
-        brake_model=(data["brake"] or {}).get("model"))
+        brake_model=_brake_model(data, catalogue))
+
+
+def _brake_model(data, catalogue):
+    """The file's brake model: its ``[brake] model``, else the default of a consist file
+    (docs/user-guide.md, "The brake model"): "pneumatic", unless the file gives keys of the
+    calibrated pipe law (train parameters only that law has: ``when`` "calibrated" or
+    "commands" in components.train.spec), or its train cannot have the pneumatic brake (no
+    locomotive to charge and command the pipe, or a catalogue without ``[pneumatic]``
+    brake data): then "calibrated", the keys' law, as before the default changed."""
+    table = data["brake"] or {}
+    if table.get("model") is not None:
+        return table["model"]
+    given = set(_train_parameters(data))
+    if any(PARAMETERS[name].when in CALIBRATED_LAW for name in given):
+        return "calibrated"
+    brake = catalogue.brake
+    if brake is None or brake.pneumatic is None:
+        return "calibrated"
+    types = (catalogue.vehicle_type(ALIASES.get(e["type"], e["type"])) for e in data["vehicles"])
+    if not any(t.kind == "locomotive" for t in types):
+        return "calibrated"
+    return "pneumatic"
 
 
 def _catalogue(data, catalogue, here):

@@ -432,8 +432,11 @@ def pipe_pressure_names(train, brakes):
     """The name of each brake's local brake-pipe quantity and how to turn it into the
     pipe pressure (Pa, gauge): a control valve (brake commands) has the pressure itself
     (``brk{k}.pipe``), a single-application cylinder the reduction (``brk{k}.reduction``,
-    pressure = charged pipe pressure - reduction)."""
+    pressure = charged pipe pressure - reduction), a pneumatic wagon brake its valve's pipe
+    pressure (``brk{k}.pipe_gauge``)."""
     p0 = train.brake_data.pipe_pressure
+    if getattr(train, "brake_model", "calibrated") == "pneumatic":
+        return [f"{b.name}.pipe_gauge" for b in brakes], lambda y: y
     if getattr(train, "brake_commands", None):
         return [f"{b.name}.pipe" for b in brakes], lambda y: y
     return [f"{b.name}.reduction" for b in brakes], lambda y: p0 - y

@@ -36,6 +36,9 @@ ROLE_ALIASES = {"slave": "remote"}
 #: the validated default of the paper's studies) or the pneumatic brake
 #: (components.brakes.pneumatic: pipe, valves and reservoirs as states of the DAE)
 BRAKE_MODELS = ("calibrated", "pneumatic")
+#: the train parameters' conditions (TrainParameter.when) that only the calibrated pipe law
+#: has: a consist file giving one of them keeps that law (components.data.consist)
+CALIBRATED_LAW = ("calibrated", "commands")
 
 #: loads of a wagon: the catalogue's mass (loaded), tare only, or a fraction of the payload
 LOADS = ("loaded", "empty")

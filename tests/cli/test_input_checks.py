@@ -738,14 +738,16 @@ def test_every_parameter_key_of_a_section_sets_its_parameter(tmp_path, section):
 
 
 def test_the_independent_brake_of_a_consist_file_brakes_the_locomotive_only(tmp_path):
-    """loco_brake = true from the file: an independent command at 1 s takes the
-    locomotive's cylinder first order (8 s) to its pressure; the wagons stay released."""
+    """loco_brake = true from the file, the calibrated brake: an independent command at 1 s
+    takes the locomotive's cylinder first order (8 s) to its pressure; the wagons stay
+    released."""
     import math
 
     from ltdmodel.components.train.train import Train
 
     path = tmp_path / "independent.toml"
-    path.write_text('name = "independent"\n\n[brake]\nloco_brake = true\n\n'
+    path.write_text('name = "independent"\n\n[brake]\nmodel = "calibrated"\n'
+                    'loco_brake = true\n\n'
                     '[[brake.commands]]\ntime_s = 1.0\nkind = "independent"\n'
                     'pressure_kPa = 300.0\n\n[[vehicles]]\ntype = "HXD1"\n\n'
                     '[[vehicles]]\ntype = "C80"\ncount = 2\n')

@@ -493,3 +493,21 @@ def test_a_figure_saved_from_one_draw_is_the_tight_one_within_a_few_pixels(tmp_p
     assert not run_mod.save_tight(fig, tmp_path / "outside.png")
     assert not (tmp_path / "outside.png").exists()
     plt.close(fig)
+
+
+def test_the_pressure_figure_of_the_pneumatic_brake_reads_its_valves_pipe(tmp_path):
+    """A pneumatic wagon brake's pipe quantity is its valve's gauge pipe pressure: charged
+    (600 kPa) at the start and vented by an emergency at 2 s; the figure is drawn (it was
+    skipped with a warning when it read the calibrated cylinder's reduction)."""
+    tr = Train.from_types(SMALL, gear="lookup", v0=40 / 3.6, brake="pneumatic",
+                          brake_commands=[C(2.0, "emergency")])
+    res = tr.simulate(8.0, dt=0.05)
+    names, to_pressure = pipe_pressure_names(tr, tr.brakes)
+    assert names == ["brk2.pipe_gauge", "brk3.pipe_gauge", "brk4.pipe_gauge"]
+    p = to_pressure(series(res, names))
+    assert p[:, 0] == pytest.approx(600e3, abs=100.0)
+    assert p[:, -1].max() < 100e3  # vented by the emergency
+    summary = summarise(tr, res)
+    figs = plots(tr, res, summary, tmp_path)
+    assert "pressures.png" in {f.rsplit("/", 1)[-1] for f in figs}
+    assert not any(w.startswith("figure:") for w in summary["warnings"])
