@@ -206,8 +206,10 @@ def _simulate_arguments(p):
                    "(column time_s); docs/user-guide.md, 'Replaying a measured run'")
     p.add_argument("--brake", choices=("calibrated", "pneumatic"), default=None,
                    help="brake model over the consist's [brake] model (default: the "
-                        "consist's, else calibrated); pneumatic leaves out the consist's "
-                        "calibrated-brake keys, with a warning")
+                        "consist's, else pneumatic, unless the consist gives keys of the "
+                        "calibrated law or has no locomotive or [pneumatic] data); "
+                        "pneumatic leaves out the consist's calibrated-brake keys, with a "
+                        "warning")
     p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     p.add_argument("--out", default=None, help="folder for figures (default "
                    "ltd-output/NAME/)")

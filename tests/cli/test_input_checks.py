@@ -5,6 +5,7 @@
 import sys
 
 import pytest
+from ltdmodel.components.data.consist import load_consist
 
 from ltdmodel.cli.ltd import main
 from tests.components.test_driving import NOTCHED
@@ -769,3 +770,46 @@ def test_individual_names_only_coupling_parameters(tmp_path):
                                              r"of names from gap, theta, h1, h2, h3 \(each "
                                              r"coupling its own\), not \['mass'\]"):
         load_consist(path)
+
+
+CONSIST_HEAD = 'name = "rule"\n\n'
+VEHICLES = '[[vehicles]]\ntype = "HXD1"\n\n[[vehicles]]\ntype = "C80"\ncount = 2\n'
+
+
+@pytest.mark.parametrize("brake, expected", [
+    ("", "pneumatic"),                                       # names none: the physics
+    ('[brake]\nbrake_scale = 0.9\n\n', "pneumatic"),          # a key both laws have
+    ('[brake]\nreduction_kPa = 50.0\n\n', "pneumatic"),       # the single command's too
+    ('[brake]\nwave_speed_m_per_s = 250.0\n\n', "calibrated"),  # the calibrated law's
+    ('[brake]\napply_time_constant_s = 8.0\n\n', "calibrated"),
+    ('[brake]\nmodel = "calibrated"\n\n', "calibrated"),      # named
+    ('[brake]\nmodel = "pneumatic"\n\n', "pneumatic"),
+])
+def test_a_consist_files_brake_model_by_default(tmp_path, brake, expected):
+    """A consist file naming no brake model gets the pneumatic brake, unless it gives keys
+    of the calibrated law (components.train.spec.CALIBRATED_LAW); a named model wins."""
+    from ltdmodel.components.train.train import Train
+
+    path = tmp_path / "rule.toml"
+    path.write_text(CONSIST_HEAD + brake + VEHICLES)
+    assert load_consist(path).brake_model == expected
+    assert Train.from_toml(path).brake_model == expected
+
+
+def test_a_consist_that_cannot_have_the_pneumatic_brake_keeps_the_calibrated_one(tmp_path):
+    """No locomotive to charge the pipe, or a catalogue without [pneumatic] brake data:
+    the calibrated brake, as before the default changed (the pneumatic brake would be an
+    error for both)."""
+    from dataclasses import replace
+
+    from ltdmodel.components.data import catalogue as cat
+
+    rake = tmp_path / "rake.toml"
+    rake.write_text(CONSIST_HEAD + '[[vehicles]]\ntype = "C80"\ncount = 3\n')
+    assert load_consist(rake).brake_model == "calibrated"
+    path = tmp_path / "train.toml"
+    path.write_text(CONSIST_HEAD + VEHICLES)
+    builtin = cat.builtin_catalogue()
+    plain = replace(builtin, brake=replace(builtin.brake, pneumatic=None))
+    assert load_consist(path, catalogue=plain).brake_model == "calibrated"
+    assert load_consist(path).brake_model == "pneumatic"
