@@ -72,7 +72,9 @@ def dp_runs(tmp_path_factory):
     from_file = Train.from_toml(d / "dp.toml")
     track = Track([0.0, 700.0, 750.0, 3000.0], [0.0, 0.0, -5.0, -5.0],
                   curve_distance=[0.0, 800.0, 820.0], radius=[0.0, 0.0, 1000.0])
+    assert from_file.brake_model == "pneumatic"  # the file names none (user guide)
     py = Train("dp", ["HXD1", "HXD1"] + ["C80"] * 40 + ["HXD1"], v0=40 * KMH, track=track,
+               brake="pneumatic",
                s0=600.0, params={"slave_lag": LAG, "effort0": 0.2},
                schedule=[Command(time=2.0, effort=0.7), Command(position=900.0, effort=-0.3),
                          Command(time=30.0, effort=0.4, group="remote1")])

@@ -117,6 +117,7 @@ initial_position_m = 0.0
 route = "route.toml"
 
 [brake]
+model = "calibrated"  # the calibrated loco brake's first-order law
 loco_brake = true
 
 [[brake.commands]]

@@ -263,7 +263,8 @@ def test_adjoint_moves_a_reference_far_above_the_maximum():
 
 def dp_consist(tmp_path, wagons=20):
     """A 1+N+1+N distributed-power consist on a graded route with two service
-    applications (a release between them), started from equilibrium under traction."""
+    applications (a release between them), started from equilibrium under traction; the
+    calibrated brake (issue 26's case)."""
     (tmp_path / "route.toml").write_text(
         "[gradient]\ndistance_m = [0.0, 500.0, 550.0, 1500.0, 1550.0, 4000.0]\n"
         "per_mille = [0.0, 0.0, -6.0, -6.0, 8.0, 8.0]\n")
@@ -275,6 +276,8 @@ initial_position_m = 700.0
 start = "equilibrium"
 [driving]
 initial_effort = 0.3
+[brake]
+model = "calibrated"
 [[brake.commands]]
 time_s = 3.0
 kind = "service"
