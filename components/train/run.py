@@ -31,7 +31,7 @@ from ltdmodel.components.train.outputs import (
     series,
     state_rows,
 )
-from ltdmodel.components.train.spec import PARAMETERS, TOLERANCES
+from ltdmodel.components.train.spec import CALIBRATED_LAW, PARAMETERS, TOLERANCES
 from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - for ltd sweep
 
 import ltdmodel as ltd
@@ -54,7 +54,7 @@ def consist_train(path, *, route=None, catalogue=None, start=None, brake=None,
     if kw.get("brake") == "pneumatic" and brake is not None:
         # the file's keys of the calibrated pipe law do not apply to the brake asked for
         ignored = sorted(k for k in kw["params"]
-                         if k in PARAMETERS and PARAMETERS[k].when == "calibrated")
+                         if k in PARAMETERS and PARAMETERS[k].when in CALIBRATED_LAW)
         kw["params"] = {k: v for k, v in kw["params"].items() if k not in ignored}
     if base is not None and "catalogue" not in kw:
         kw["catalogue"] = base
@@ -68,6 +68,14 @@ def consist_train(path, *, route=None, catalogue=None, start=None, brake=None,
     train = Train(kw.pop("name"), kw.pop("vehicles"), **kw)
     train.ignored_parameters = ignored
     return train
+
+
+def ignored_warnings(train):
+    """The warning of a consist's calibrated-brake keys left out by --brake pneumatic."""
+    if not getattr(train, "ignored_parameters", None):
+        return []
+    return ["brake: the pneumatic brake leaves out the consist's calibrated-brake "
+            "parameters " + ", ".join(train.ignored_parameters)]
 
 
 #: s: the run's length unless given (a replay: its record's)
@@ -103,10 +111,7 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
     res = train.simulate(t_end, dt=dt, progress=progress, **options)
     tp = _time.perf_counter()
     summary = summarise(train, res)
-    if train.ignored_parameters:
-        summary["warnings"].append(
-            "brake: the pneumatic brake leaves out the consist's calibrated-brake "
-            "parameters " + ", ".join(train.ignored_parameters))
+    summary["warnings"] += ignored_warnings(train)
     if record is not None:
         summary.update(replay_summary(res, replay))
     build += res.compile_time

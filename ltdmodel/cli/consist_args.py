@@ -6,7 +6,7 @@ from ltdmodel.cli.study import number
 
 def add_consist_arguments(p, dt_help):
     """Add CONSIST, --t-end, --dt (``dt_help``: what the grid is for), --route,
-    --catalogue and --start to the parser ``p``."""
+    --catalogue, --start and --brake to the parser ``p``."""
     p.add_argument("consist", help="consist TOML file (components/data/consist.py)")
     p.add_argument("--t-end", type=number(above=0), default=30.0,
                    help="end time (s, default 30)")
@@ -16,3 +16,8 @@ def add_consist_arguments(p, dt_help):
     p.add_argument("--catalogue", help="catalogue folder overlaid on the built-in one")
     p.add_argument("--start", choices=("equilibrium", "slack"), default=None,
                    help="initial couplers: static equilibrium (default) or mid-slack")
+    p.add_argument("--brake", choices=("calibrated", "pneumatic"), default=None,
+                   help="brake model over the consist's (default: the consist's [brake] "
+                        "model, else pneumatic unless the consist gives keys of the "
+                        "calibrated law: docs/user-guide.md, 'Which brake a consist file "
+                        "gets')")

@@ -125,13 +125,17 @@ def run_optimise(args):
         options["gradient_tolerances"] = grad
     try:
         train = registry.consist_runner().consist_train(
-            args.consist, route=args.route, catalogue=args.catalogue, start=args.start)
+            args.consist, route=args.route, catalogue=args.catalogue, start=args.start,
+            brake=args.brake)
         result = lib.optimise(train, args.vary, args.minimise, args.subject_to,
                               t_end=args.t_end, dt=args.dt, **options)
     except (ModelError, SimulationError, ValueError) as err:
         print(f"ltd optimise: error: {err}", file=sys.stderr)
         return 2
     result["consist"] = str(args.consist)
+    result["brake_model"] = train.brake_model
+    result["warnings"] = registry.consist_runner().ignored_warnings(train) + list(
+        result["warnings"])
     for w in result["warnings"]:
         print(f"warning: {w}", file=sys.stderr)
     if args.json:

@@ -72,7 +72,8 @@ def run_sensitivity(args):
         options["fd_step"] = args.fd_step
     try:
         train = registry.consist_runner().consist_train(
-            args.consist, route=args.route, catalogue=args.catalogue, start=args.start)
+            args.consist, route=args.route, catalogue=args.catalogue, start=args.start,
+            brake=args.brake)
         result = lib.sensitivity(train, args.output, args.params, t_end=args.t_end,
                                  dt=args.dt, method=args.method,
                                  normalised=not args.unnormalised,
@@ -81,6 +82,9 @@ def run_sensitivity(args):
         print(f"ltd sensitivity: error: {err}", file=sys.stderr)
         return 2
     result["consist"] = str(args.consist)
+    result["brake_model"] = train.brake_model
+    result["warnings"] = registry.consist_runner().ignored_warnings(train) + list(
+        result["warnings"])
     for w in result["warnings"]:
         print(f"warning: {w}", file=sys.stderr)
     if args.json:

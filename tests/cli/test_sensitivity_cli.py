@@ -257,3 +257,22 @@ def test_one_sided_differences_that_disagree_shrink_the_step():
     assert entry["maximiser_changed"] is False
     assert entry["central_difference"] == pytest.approx(0.4, rel=1e-3)
     assert len(warnings) == 1 and "(25 % apart)" in warnings[0]
+
+
+def test_the_brake_model_is_the_consists_default_or_the_one_asked_for(tmp_path, capsys):
+    """The consist names no brake model and gives no calibrated-law key: the pneumatic brake
+    (the JSON's brake_model); --brake calibrated chooses the other; --brake pneumatic on a
+    file with a calibrated-law key leaves it out with a warning."""
+    path = tmp_path / "small.toml"
+    path.write_text(CONSIST)
+    argv = ("--output", "distance", "--params", "h1", "--t-end", 2, "--dt", 0.1, "--json")
+    status, out, _ = run(capsys, path, *argv)
+    assert status == 0 and json.loads(out)["brake_model"] == "pneumatic"
+    status, out, _ = run(capsys, path, *argv, "--brake", "calibrated")
+    assert status == 0 and json.loads(out)["brake_model"] == "calibrated"
+    path.write_text(CONSIST.replace("[[brake.commands]]",
+                                    "[brake]\nquick_service_kPa = 40.0\n\n[[brake.commands]]", 1))
+    status, out, err = run(capsys, path, *argv, "--brake", "pneumatic")
+    assert status == 0 and json.loads(out)["brake_model"] == "pneumatic"
+    assert ("warning: brake: the pneumatic brake leaves out the consist's calibrated-brake "
+            "parameters quick_service") in err
