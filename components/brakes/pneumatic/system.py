@@ -23,6 +23,12 @@ vehicle, the tail device's vent valve ``tail_valve`` (tail_vent.py).  The handle
 ``handle`` (handle.py) turns the brake commands into the valves' commanded reduction and
 emergency position.
 
+The vehicles' pipe segments (by length; the head's is built), leaks (by length) and wagon
+brakes (by brake type, the composite with its parts) are built from equal arguments, the
+train-wide symbols of ``P`` and numbers: the first of each is built, the others are bound
+to it (ltdmodel.modelling.instances; the same model, tests/modelling/test_instances.py),
+each segment's joint then made on its own equations.
+
 The layout of the states: the compiler keeps the order in which the components are added,
 and csparse, IDAS's linear solver here, factorises the Newton matrix in that order.  Per
 vehicle the wagon brake comes first, then its pipe segment, the coupling ahead and the
@@ -50,12 +56,19 @@ from ltdmodel.components.brakes.pneumatic.tail_vent import TailVentValve
 from ltdmodel.components.brakes.pneumatic.wagon_brake import WagonAirBrake
 
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.instances import Prototypes
 from ltdmodel.modelling.pneumatic.air import P_ATM
 from ltdmodel.modelling.pneumatic.pipe import THERMAL_LAWS, PipeSegment, join
 
-#: cells of brake pipe per vehicle (docs/architecture.md section 5: the 10 kPa arrival at
-#: 480 m is 1.689 s with 2 cells, 1.671 s with 8; 2 cells cost half the steps of 4)
-CELLS_PER_VEHICLE = 2
+#: cells of brake pipe per vehicle: one, for issue 22's emergency cost target (2,744 states
+#: on the 1+1 train instead of 3,380).  Against 4 cells (benchmarks/results/
+#: pipe_cells_convergence.json) it moves the 1+1 train's distances by at most 0.2 %, the
+#: full-service peak -0.1 %, the waves -0.4 %, the emergency peak +1.7 % and the cylinders'
+#: half-time spreads (1+1 and the 30-car train) up to 2.2 %: about the ~2 % a full-service
+#: peak carries at the studies' tolerances (docs/validation.md "Rerun at BDF order 2"), the
+#: rest well inside it.  First order in the cell length (docs/architecture.md section 5,
+#: "Cells per vehicle"); cells_per_vehicle gives a finer pipe
+CELLS_PER_VEHICLE = 1
 #: the brake pipe's thermal law (PipeSegment's ``thermal``; docs/validation.md, "The pipe's
 #: thermodynamics"): "heat-transfer", each cell's gas temperature a state exchanging heat
 #: with the wall, the most complete of the three laws and the one of them that validates
@@ -102,6 +115,9 @@ class PneumaticBrakeSystem:
             head_position=s_head))
         self.segments, self.valves, self.leaks, self.node = [], [], [], None
         self.length, self._waiting = None, []
+        # the vehicles' pipe segments, leaks and wagon brakes of equal arguments (the
+        # train-wide symbols of P and numbers): one built, the others bound to it
+        self._prototypes = Prototypes()
 
     def add_pipe(self, k, length):
         """The brake-pipe length of vehicle k (1-based) and its hose to the one ahead."""
@@ -109,11 +125,12 @@ class PneumaticBrakeSystem:
         head = self.node is None  # the front angle cock closes the pipe (module docstring)
         self.length = max(float(length), 1.0)  # m, the last segment's
         polytropic = self.thermal == "polytropic"
-        seg = self.train.add(PipeSegment(
-            f"bp{k}", self.length, P["pipe_diameter"], cells=self.cells,
-            p0=self.p0, V_b=P["branch_volume"], closed_a=head, thermal=self.thermal,
-            polytropic_exponent=P["pipe_polytropic_exponent"] if polytropic else None,
-            V_a=HEAD_VOLUME if head else 0.0))
+        seg = self.train.add(self._prototypes.build(
+            None if head else ("pipe", self.length), f"bp{k}", lambda: PipeSegment(
+                f"bp{k}", self.length, P["pipe_diameter"], cells=self.cells,
+                p0=self.p0, V_b=P["branch_volume"], closed_a=head, thermal=self.thermal,
+                polytropic_exponent=P["pipe_polytropic_exponent"] if polytropic else None,
+                V_a=HEAD_VOLUME if head else 0.0)))
         if not head:  # the hoses and open angle cocks: the pipe runs on (module docstring)
             join(self.train, self.segments[-1], seg)
         self.segments.append(seg)
@@ -126,10 +143,11 @@ class PneumaticBrakeSystem:
     def add_leak(self, k):
         """Vehicle k's pipe leakage ``leak{k}`` at its node (add_pipe first): the
         train-wide ``pipe_leakage`` rate of its own pipe length and branch volume."""
-        P = self.P
-        volume = math.pi / 4 * P["pipe_diameter"] ** 2 * self.length + P["branch_volume"]
-        leak = self.train.add(PipeLeak(f"leak{k}", rate=P["pipe_leakage"], volume=volume,
-                                       p_charged=self.p0))
+        P, length = self.P, self.length
+        leak = self.train.add(self._prototypes.build(
+            ("leak", length), f"leak{k}", lambda: PipeLeak(
+                f"leak{k}", rate=P["pipe_leakage"], p_charged=self.p0,
+                volume=math.pi / 4 * P["pipe_diameter"] ** 2 * length + P["branch_volume"])))
         self.train.connect(self.node, leak.port)
         self.leaks.append(leak)
         return leak
@@ -144,10 +162,11 @@ class PneumaticBrakeSystem:
             values.update({key: P[key] for key in ACCELERATED_RELEASE_PARAMETERS})
         values.update({key: P[name] for key, name in CYLINDER_FROM_TRAIN.items()})
         values.update({key: P[key] for key in SHOE_KEYS})
-        b = self.train.add(WagonAirBrake(
-            f"brk{k}", brake=brake, pipe_pressure=P["pipe_pressure"], p0=self.p0,
-            aux_volume=P["aux_volume"], emergency_volume=P["emergency_volume"],
-            quick_service_volume=P["quick_service_volume"], **values))
+        b = self.train.add(self._prototypes.build(
+            ("wagon brake", id(brake)), f"brk{k}", lambda: WagonAirBrake(
+                f"brk{k}", brake=brake, pipe_pressure=P["pipe_pressure"], p0=self.p0,
+                aux_volume=P["aux_volume"], emergency_volume=P["emergency_volume"],
+                quick_service_volume=P["quick_service_volume"], **values)))
         self._waiting.append(b.pipe_port)
         return b
 
