@@ -17,6 +17,7 @@ of the maximising signal at the time of the maximum).
 """
 
 import time as _time
+import warnings
 
 import casadi as ca
 import numpy as np
@@ -770,7 +771,7 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     specs = _as_outputs(outputs)
     names, idx = _selection(model, params)
     t = np.asarray(t, dtype=float).ravel()
-    method = _checked_method(t, method, idx, specs)
+    method = _checked_method(t, method, idx, specs, model)
     if any(isinstance(o, Maximum) for o in specs):
         return _with_maxima(model, t, specs, params, method, normalised, reference,
                             dict(values=values, initial=initial, codegen=codegen, **options))
@@ -779,6 +780,8 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
     opts = solver_options(model, dict(SENSITIVITY_DEFAULTS, **options))
     if fsens_abstol is not None:
         opts["fsens_abstol"] = float(fsens_abstol)
+    if method == "adjoint" and backward_order_limited(model):
+        opts["max_multistep_order"] = _adjoint_order(model, options)
     t0, tf = float(t[0]), float(t[-1])
     def planned(opts):
         key = ("sensitivities", tuple(o._key(model) for o in specs), tuple(idx), method, t0,
@@ -827,15 +830,49 @@ def sensitivities(model, t, outputs, params, *, values=None, initial=None, metho
                          build_time=build_time, stats=dict(stats, **plan.info))
 
 
-def _checked_method(t, method, idx, specs):
-    """The method :func:`sensitivities` uses ("auto" resolved), after checking ``t``."""
+def backward_order_limited(model):
+    """The BDF order the model's solver defaults hold its runs to, when its backward (adjoint)
+    problem would not keep it: CasADi's IDAS interface sets the maximum order of the forward
+    problem only (its ``resetB`` calls no ``IDASetMaxOrdB``), so the adjoint of a model that
+    needs a low order (a train with the pneumatic brake, whose pipe rings at orders 3-5)
+    runs at orders up to 5.  None when the model sets no order below IDAS's 5."""
+    order = (getattr(model, "solver_defaults", None) or {}).get("max_multistep_order")
+    return order if order is not None and order < 5 else None
+
+
+def _adjoint_order(model, options):
+    """The BDF order limit of an adjoint's forward run on an order-limited model: IDAS's
+    own 5, as its backward run has (a forward run at order 2 under CasADi's adjoint
+    crashed the process, a segmentation fault, on a small pneumatic train:
+    tests/components/test_pneumatic_brake.py); a lower order asked for is an error."""
+    given = options.get("max_multistep_order")
+    if given is not None and given < 5:
+        raise ModelError(
+            f"sensitivities(): method='adjoint' with max_multistep_order={given}: CasADi's "
+            "adjoint runs its backward problem at orders up to 5 and crashed with the "
+            "forward run at a lower order; use method='forward' to keep the order")
+    return 5
+
+
+def _checked_method(t, method, idx, specs, model=None):
+    """The method :func:`sensitivities` uses ("auto" resolved), after checking ``t``:
+    forward for no more parameters than outputs, or for a model whose order limit the
+    adjoint's backward problem would lose (:func:`backward_order_limited`), else adjoint."""
     if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
         raise ModelError("sensitivities(): t must hold at least two finite, increasing times")
+    limited = backward_order_limited(model) if model is not None else None
     if method == "auto":
-        method = "forward" if len(idx) <= len(specs) else "adjoint"
+        method = "forward" if len(idx) <= len(specs) or limited else "adjoint"
     if method not in ("forward", "adjoint"):
         raise ModelError(f"sensitivities(): method must be 'auto', 'forward' or 'adjoint', "
                          f"got {method!r}")
+    if method == "adjoint" and limited:
+        warnings.warn(
+            f"sensitivities(): model '{model.name}' integrates at BDF order <= {limited} (its "
+            "solver defaults), which CasADi's IDAS interface does not pass to the adjoint's "
+            "backward run: the adjoint runs forward and backward at orders up to 5 and may "
+            "take many times the forward method's steps (method='forward' keeps the order)",
+            RuntimeWarning, stacklevel=3)
     return method
 
 

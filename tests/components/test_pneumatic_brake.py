@@ -450,3 +450,33 @@ def test_a_brake_file_without_pneumatic_data_cannot_build_the_pneumatic_brake(tm
                                          r"data's \[pneumatic\] table \(brake.toml\); this "
                                          r"catalogue's has none$"):
         Train("t", ["HXD1", "C80"], catalogue=catalogue, brake="pneumatic")
+
+
+def test_the_sensitivities_of_a_pneumatic_train_are_forward_by_default():
+    """More parameters than outputs would take the adjoint, but CasADi's IDAS interface
+    does not pass the pneumatic train's BDF order limit (its solver defaults) to the
+    backward run: "auto" takes the forward method; an adjoint asked for says why it may be
+    slow and runs at IDAS's orders up to 5 (forward at order 2 under the adjoint, the
+    process crashed: a segmentation fault), its derivatives the forward method's; the
+    calibrated train keeps the adjoint.""" 
+    from ltdmodel.solvers.sensitivity import SmoothMax, backward_order_limited, sensitivities
+
+    tr = small_train(2, [BrakeCommand(0.5, "service", 100e3)])
+    model = ltd.compile(tr)
+    assert backward_order_limited(model) == 2
+    t = np.linspace(0.0, 2.0, 41)
+    out = SmoothMax(tr.coupling_force_names(), 20.0, absolute=True, scale=1e5, reference=0.0)
+    params = ["pipe_diameter", "aux_volume"]
+    S = sensitivities(model, t, [out], params)
+    assert S.method == "forward"
+    with pytest.warns(RuntimeWarning, match=r"integrates at BDF order <= 2 \(its solver "
+                                            r"defaults\), which CasADi's IDAS interface"):
+        A = sensitivities(model, t, [out], params, method="adjoint")  # crashed at order 2
+    assert A.method == "adjoint"
+    assert A.jacobian == pytest.approx(S.jacobian, rel=1e-3)
+    with pytest.raises(ModelError, match=r"^sensitivities\(\): method='adjoint' with "
+                                         r"max_multistep_order=2: CasADi's adjoint"), \
+            pytest.warns(RuntimeWarning):
+        sensitivities(model, t, [out], params, method="adjoint", max_multistep_order=2)
+    calibrated = ltd.compile(Train("c", ["HXD1", "C80", "C80"], params={"t_brake": 0.5}))
+    assert backward_order_limited(calibrated) is None
