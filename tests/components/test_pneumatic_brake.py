@@ -458,7 +458,7 @@ def test_the_sensitivities_of_a_pneumatic_train_are_forward_by_default():
     backward run: "auto" takes the forward method; an adjoint asked for says why it may be
     slow and runs at IDAS's orders up to 5 (forward at order 2 under the adjoint, the
     process crashed: a segmentation fault), its derivatives the forward method's; the
-    calibrated train keeps the adjoint.""" 
+    calibrated train keeps the adjoint."""
     from ltdmodel.solvers.sensitivity import SmoothMax, backward_order_limited, sensitivities
 
     tr = small_train(2, [BrakeCommand(0.5, "service", 100e3)])
