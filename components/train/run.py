@@ -31,7 +31,7 @@ from ltdmodel.components.train.outputs import (
     series,
     state_rows,
 )
-from ltdmodel.components.train.spec import PARAMETERS, TOLERANCES
+from ltdmodel.components.train.spec import CALIBRATED_LAW, PARAMETERS, TOLERANCES
 from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - for ltd sweep
 
 import ltdmodel as ltd
@@ -54,7 +54,7 @@ def consist_train(path, *, route=None, catalogue=None, start=None, brake=None,
     if kw.get("brake") == "pneumatic" and brake is not None:
         # the file's keys of the calibrated pipe law do not apply to the brake asked for
         ignored = sorted(k for k in kw["params"]
-                         if k in PARAMETERS and PARAMETERS[k].when == "calibrated")
+                         if k in PARAMETERS and PARAMETERS[k].when in CALIBRATED_LAW)
         kw["params"] = {k: v for k, v in kw["params"].items() if k not in ignored}
     if base is not None and "catalogue" not in kw:
         kw["catalogue"] = base
@@ -68,6 +68,14 @@ def consist_train(path, *, route=None, catalogue=None, start=None, brake=None,
     train = Train(kw.pop("name"), kw.pop("vehicles"), **kw)
     train.ignored_parameters = ignored
     return train
+
+
+def ignored_warnings(train):
+    """The warning of a consist's calibrated-brake keys left out by --brake pneumatic."""
+    if not getattr(train, "ignored_parameters", None):
+        return []
+    return ["brake: the pneumatic brake leaves out the consist's calibrated-brake "
+            "parameters " + ", ".join(train.ignored_parameters)]
 
 
 #: s: the run's length unless given (a replay: its record's)
@@ -107,10 +115,7 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
                          **{"keep_integrator": False, **options})
     tp = _time.perf_counter()
     summary = summarise(train, res)
-    if train.ignored_parameters:
-        summary["warnings"].append(
-            "brake: the pneumatic brake leaves out the consist's calibrated-brake "
-            "parameters " + ", ".join(train.ignored_parameters))
+    summary["warnings"] += ignored_warnings(train)
     if record is not None:
         summary.update(replay_summary(res, replay))
     build += res.compile_time
@@ -436,8 +441,11 @@ def pipe_pressure_names(train, brakes):
     """The name of each brake's local brake-pipe quantity and how to turn it into the
     pipe pressure (Pa, gauge): a control valve (brake commands) has the pressure itself
     (``brk{k}.pipe``), a single-application cylinder the reduction (``brk{k}.reduction``,
-    pressure = charged pipe pressure - reduction)."""
+    pressure = charged pipe pressure - reduction), a pneumatic wagon brake its valve's pipe
+    pressure (``brk{k}.pipe_gauge``)."""
     p0 = train.brake_data.pipe_pressure
+    if getattr(train, "brake_model", "calibrated") == "pneumatic":
+        return [f"{b.name}.pipe_gauge" for b in brakes], lambda y: y
     if getattr(train, "brake_commands", None):
         return [f"{b.name}.pipe" for b in brakes], lambda y: y
     return [f"{b.name}.reduction" for b in brakes], lambda y: p0 - y

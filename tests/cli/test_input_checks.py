@@ -5,6 +5,7 @@
 import sys
 
 import pytest
+from ltdmodel.components.data.consist import load_consist
 
 from ltdmodel.cli.ltd import main
 from tests.components.test_driving import NOTCHED
@@ -738,14 +739,16 @@ def test_every_parameter_key_of_a_section_sets_its_parameter(tmp_path, section):
 
 
 def test_the_independent_brake_of_a_consist_file_brakes_the_locomotive_only(tmp_path):
-    """loco_brake = true from the file: an independent command at 1 s takes the
-    locomotive's cylinder first order (8 s) to its pressure; the wagons stay released."""
+    """loco_brake = true from the file, the calibrated brake: an independent command at 1 s
+    takes the locomotive's cylinder first order (8 s) to its pressure; the wagons stay
+    released."""
     import math
 
     from ltdmodel.components.train.train import Train
 
     path = tmp_path / "independent.toml"
-    path.write_text('name = "independent"\n\n[brake]\nloco_brake = true\n\n'
+    path.write_text('name = "independent"\n\n[brake]\nmodel = "calibrated"\n'
+                    'loco_brake = true\n\n'
                     '[[brake.commands]]\ntime_s = 1.0\nkind = "independent"\n'
                     'pressure_kPa = 300.0\n\n[[vehicles]]\ntype = "HXD1"\n\n'
                     '[[vehicles]]\ntype = "C80"\ncount = 2\n')
@@ -767,3 +770,46 @@ def test_individual_names_only_coupling_parameters(tmp_path):
                                              r"of names from gap, theta, h1, h2, h3 \(each "
                                              r"coupling its own\), not \['mass'\]"):
         load_consist(path)
+
+
+CONSIST_HEAD = 'name = "rule"\n\n'
+VEHICLES = '[[vehicles]]\ntype = "HXD1"\n\n[[vehicles]]\ntype = "C80"\ncount = 2\n'
+
+
+@pytest.mark.parametrize("brake, expected", [
+    ("", "pneumatic"),                                       # names none: the physics
+    ('[brake]\nbrake_scale = 0.9\n\n', "pneumatic"),          # a key both laws have
+    ('[brake]\nreduction_kPa = 50.0\n\n', "pneumatic"),       # the single command's too
+    ('[brake]\nwave_speed_m_per_s = 250.0\n\n', "calibrated"),  # the calibrated law's
+    ('[brake]\napply_time_constant_s = 8.0\n\n', "calibrated"),
+    ('[brake]\nmodel = "calibrated"\n\n', "calibrated"),      # named
+    ('[brake]\nmodel = "pneumatic"\n\n', "pneumatic"),
+])
+def test_a_consist_files_brake_model_by_default(tmp_path, brake, expected):
+    """A consist file naming no brake model gets the pneumatic brake, unless it gives keys
+    of the calibrated law (components.train.spec.CALIBRATED_LAW); a named model wins."""
+    from ltdmodel.components.train.train import Train
+
+    path = tmp_path / "rule.toml"
+    path.write_text(CONSIST_HEAD + brake + VEHICLES)
+    assert load_consist(path).brake_model == expected
+    assert Train.from_toml(path).brake_model == expected
+
+
+def test_a_consist_that_cannot_have_the_pneumatic_brake_keeps_the_calibrated_one(tmp_path):
+    """No locomotive to charge the pipe, or a catalogue without [pneumatic] brake data:
+    the calibrated brake, as before the default changed (the pneumatic brake would be an
+    error for both)."""
+    from dataclasses import replace
+
+    from ltdmodel.components.data import catalogue as cat
+
+    rake = tmp_path / "rake.toml"
+    rake.write_text(CONSIST_HEAD + '[[vehicles]]\ntype = "C80"\ncount = 3\n')
+    assert load_consist(rake).brake_model == "calibrated"
+    path = tmp_path / "train.toml"
+    path.write_text(CONSIST_HEAD + VEHICLES)
+    builtin = cat.builtin_catalogue()
+    plain = replace(builtin, brake=replace(builtin.brake, pneumatic=None))
+    assert load_consist(path, catalogue=plain).brake_model == "calibrated"
+    assert load_consist(path).brake_model == "pneumatic"
