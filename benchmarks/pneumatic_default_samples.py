@@ -1,6 +1,7 @@
-"""The sample consists of studies/consists/ that name no brake model, run by ``ltd simulate``
-with each brake model: what making the pneumatic brake ltd simulate's default would change
-for them (issue 22: "ltd simulate defaults to the pneumatic brake once it validates").
+"""The sample consists of studies/consists/, run by ``ltd simulate`` with each brake model:
+what the pneumatic brake, the default of a consist file that names no brake model, costs
+and changes on them (issue 22: "ltd simulate defaults to the pneumatic brake once it
+validates"; docs/user-guide.md, "Which brake a consist file gets").
 
 Each run is its own process (``ltd simulate CONSIST --t-end T --brake B --json
 --no-plots``, the catalogue's data, the kernel store warm from the first run of a brake

@@ -149,9 +149,13 @@ def test_sensitivities_match_central_differences_of_plain_runs(consist, capsys):
     assert r["stats"]["check_reltol"] == pytest.approx(TOLERANCES["reltol"] * 1e-2)
 
     train = Train.from_toml(consist)
+    # the plain runs 10x tighter than the sensitivities' own: a 2 ms shift of the brake
+    # command moves the distance by 1e-5 of itself, which reltol 1e-6 resolves to about
+    # 1e-3 of that (its central difference moved by 1e-3 with abstol 1e-8 -> 1e-7)
+    tight = {"reltol": TOLERANCES["reltol"] / 10, "abstol": TOLERANCES["abstol"]}
 
     def plain(name, value):
-        res = train.simulate(12.0, dt=0.01, params={name: value}, **TOLERANCES)
+        res = train.simulate(12.0, dt=0.01, params={name: value}, **tight)
         buff = -min(res[f"cpl{k}.f"].min() for k in range(1, 8))
         return np.array([buff, res["s_head"][-1] - train.s0])
 

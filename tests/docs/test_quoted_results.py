@@ -464,8 +464,25 @@ def test_the_pneumatic_default_samples_table_is_the_committed_runs():
     text = " ".join(doc.split())
     assert f"memory {min(memory):.1f}-{max(memory):.1f}x the calibrated brake's" in text
     assert f"distances up to {round(100 * max(distance))} % apart" in text
-    assert rows[("freight_30", "pneumatic")]["peak_memory_MB"] > 300
-    assert rows[("shuohuang_1p1_drive", "pneumatic")]["peak_memory_MB"] > 2 * 1500
+    # the text's reading against issue 23's targets: freight_30 (now pneumatic) below
+    # 300 MB, the 30-minute route above 1.5 GB only with --brake pneumatic
+    assert rows[("freight_30", "pneumatic")]["peak_memory_MB"] < 300
+    assert rows[("shuohuang_1p1_drive", "calibrated")]["peak_memory_MB"] < 1500
+    assert rows[("shuohuang_1p1_drive", "pneumatic")]["peak_memory_MB"] > 1500
+    loads = [x for r in data["rows"] for x in r["load"]]
+    assert f"at a load of {min(loads):.1f}-{max(loads):.1f} on its 2 cores" in text
+    # the consists' brake models by default, as the text says
+    from ltdmodel.components.data.consist import load_consist
+
+    model = {n: load_consist(ROOT / "studies" / "consists" / f"{n}.toml").brake_model
+             for n, _ in bench.SAMPLES}
+    assert model == {"freight_30": "pneumatic", "dp_2p100p1p100": "calibrated",
+                     "real_train": "pneumatic", "shuohuang_1p1_drive": "calibrated"}
+    # the pinned real train is the table's pneumatic run
+    real = json.loads((ROOT / "docs" / "results" / "real_train.json").read_text())
+    assert real["brake_model"] == "pneumatic"
+    assert real["distance_m"] == pytest.approx(rows[("real_train", "pneumatic")]["distance_m"],
+                                               rel=2e-3)
 
 
 def test_the_instances_table_is_that_of_bench_trainbuild_json():
