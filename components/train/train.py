@@ -190,7 +190,8 @@ class Train(Component):
     application at ``t_brake`` with ``reduction`` of components.brakes.brake_pipe, unchanged);
     loco_brake: give the locomotives their own air brake (components.brakes.loco_brake; with
     brake="pneumatic" components.brakes.pneumatic.loco_brake_valve; needs brake_commands);
-    brake: "calibrated" (default) or "pneumatic" (BRAKE_MODELS; the
+    brake: "calibrated" (default; a consist file's default is its own, components.data.consist)
+    or "pneumatic" (BRAKE_MODELS; the
     pneumatic brake runs the single application as one service command, or the
     brake_commands; components.brakes.pneumatic.system); cells_per_vehicle: brake-pipe
     cells per vehicle of the pneumatic brake (default CELLS_PER_VEHICLE); pipe_thermal: its
