@@ -22,7 +22,6 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -70,15 +69,6 @@ def run_one(tree, case, cache):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def base_tree(commit, folder):
-    """The files of ``commit`` under ``folder`` (git archive)."""
-    archive = Path(folder) / "base.tar"
-    subprocess.run(["git", "archive", "-o", str(archive), commit], cwd=ROOT, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(Path(folder) / "base", filter="data")
-    return Path(folder) / "base"
-
-
 def table(results):
     """The markdown table of docs/architecture.md ("Instances") from the results."""
     rows = ["| case | train before (s CPU) | after | key + grouping before | after | "
@@ -106,6 +96,8 @@ def main(argv=None):
     results = {"base": args.base, "head": subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
         check=True).stdout.strip(), "cases": {}}
+    from benchmarks.reporting import base_tree  # here: a child runs this file on the base tree
+
     with tempfile.TemporaryDirectory() as tmp:
         trees = {"before": base_tree(args.base, tmp), "after": ROOT}
         cache = Path(tmp) / "cache"

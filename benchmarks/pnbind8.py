@@ -102,17 +102,6 @@ def run_one(tree, case, brake, cache):
     return r
 
 
-def base_tree(commit, folder):
-    """The files of ``commit`` under ``folder`` (git archive), this script added."""
-    import tarfile
-
-    archive = Path(folder) / "base.tar"
-    subprocess.run(["git", "archive", "-o", str(archive), commit], cwd=ROOT, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(Path(folder) / "base", filter="data")
-    return Path(folder) / "base"
-
-
 def fastest(runs):
     return min(runs, key=lambda r: r["build_cpu"])
 
@@ -190,6 +179,8 @@ def main(argv=None):
                           capture_output=True, text=True, check=True).stdout.strip()
     results = {"base": args.base, "head": head, "repeat": args.repeat,
                "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cases": {}}
+    from benchmarks.reporting import base_tree  # here: a child runs this file on the base tree
+
     with tempfile.TemporaryDirectory() as tmp:
         trees = {"pneumatic before": base_tree(args.base, tmp), "pneumatic after": ROOT}
         cache = Path(tmp) / "cache"  # this run's own, empty at its start

@@ -1,9 +1,13 @@
 """What the benchmarks write: a run's results files, and the generated blocks of the docs
 (the text between a benchmark's two markers, rewritten from its committed results by its
-``--write-docs``)."""
+``--write-docs``); and the tree of an earlier commit that a before/after benchmark runs."""
 
 import json
+import subprocess
+import tarfile
 from pathlib import Path
+
+ROOT = Path(__file__).parents[1]
 
 
 def write_results(out, lines, results):
@@ -21,3 +25,13 @@ def replace_block(doc, begin, end, text):
     head, rest = doc.read_text().split(begin)
     _, tail = rest.split(end)
     doc.write_text(head + begin + "\n" + text + "\n" + end + tail)
+
+
+def base_tree(commit, folder):
+    """The files of ``commit`` under ``folder``/base (git archive of this repository): the
+    code a before/after benchmark runs as "before"."""
+    archive = Path(folder) / "base.tar"
+    subprocess.run(["git", "archive", "-o", str(archive), commit], cwd=ROOT, check=True)
+    with tarfile.open(archive) as tar:
+        tar.extractall(Path(folder) / "base", filter="data")
+    return Path(folder) / "base"

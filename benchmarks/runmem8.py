@@ -32,7 +32,6 @@ import os
 import resource
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -57,15 +56,6 @@ KEYS = ("build_time_s", "integration_time_s", "postprocess_time_s", "total_time_
 #: output intervals per segment of (b)
 SEGMENTS = (2000, 6000)
 SEGMENT_CASES = ("freight_30 pneumatic", "shuohuang_1p1_drive calibrated")
-
-
-def base_tree(commit, folder):
-    """The files of ``commit`` under ``folder`` (git archive)."""
-    archive = Path(folder) / "base.tar"
-    subprocess.run(["git", "archive", "-o", str(archive), commit], cwd=ROOT, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(Path(folder) / "base", filter="data")
-    return Path(folder) / "base"
 
 
 def simulate_args(case, mode, tmp):
@@ -402,6 +392,8 @@ def main(argv=None):
         ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
         check=True).stdout.strip(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "commands": []}
+    from benchmarks.reporting import base_tree  # here: a child runs this file on the base tree
+
     with tempfile.TemporaryDirectory() as tmp:
         trees = {"before": base_tree(args.base, tmp), "after": ROOT}
         for case in cases:  # the kernels compiled before the runs measured
