@@ -284,29 +284,30 @@ def load_consist(path, catalogue=None):
     catalogue = _catalogue(data, catalogue or cat.builtin_catalogue(), path.parent)
     schedule, commands = _schedule(data, path.parent)
     commands, loco_brake = _brake_commands(data, commands)
+    params = _train_parameters(data)
     return ConsistSpec(
         name=data["name"], vehicles=_vehicles(data, catalogue), gear=data["gear"],
-        v0=data["initial_speed_kmh"], params=_train_parameters(data),
+        v0=data["initial_speed_kmh"], params=params,
         description=str(data.get("description", "")),
         catalogue=catalogue if data["catalogue"] is not None else None,
         track=_route(data, path.parent), schedule=schedule, s0=data["initial_position_m"],
         start=data["start"], brake_commands=commands, loco_brake=loco_brake,
         individual=tuple((data["couplings"] or {}).get("individual") or ()),
-        brake_model=_brake_model(data, catalogue))
+        brake_model=_brake_model(data, params, catalogue))
 
 
-def _brake_model(data, catalogue):
+def _brake_model(data, params, catalogue):
     """The file's brake model: its ``[brake] model``, else the default of a consist file
-    (docs/user-guide.md, "The brake model"): "pneumatic", unless the file gives keys of the
-    calibrated pipe law (train parameters only that law has: ``when`` "calibrated" or
-    "commands" in components.train.spec), or its train cannot have the pneumatic brake (no
-    locomotive to charge and command the pipe, or a catalogue without ``[pneumatic]``
-    brake data): then "calibrated", the keys' law, as before the default changed."""
+    (docs/user-guide.md, "Which brake a consist file gets"): "pneumatic", unless the file's
+    train parameters ``params`` hold keys of the calibrated pipe law (only that law has
+    them: ``when`` "calibrated" or "commands" in components.train.spec), or its train cannot
+    have the pneumatic brake (no locomotive to charge and command the pipe, or a catalogue
+    without ``[pneumatic]`` brake data): then "calibrated", the keys' law, as before the
+    default changed."""
     table = data["brake"] or {}
     if table.get("model") is not None:
         return table["model"]
-    given = set(_train_parameters(data))
-    if any(PARAMETERS[name].when in CALIBRATED_LAW for name in given):
+    if any(PARAMETERS[name].when in CALIBRATED_LAW for name in params):
         return "calibrated"
     brake = catalogue.brake
     if brake is None or brake.pneumatic is None:

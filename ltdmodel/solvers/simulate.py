@@ -245,7 +245,6 @@ def integrator(model, t, codegen=None, *, cache=True, **options):
     return model.function(key, build)
 
 
-
 def segment_integrator(model, n, **options):
     """IDAS on a time-scaled copy of the DAE: integrates from ``t_a`` over ``h`` seconds
     with ``n`` equal output intervals; ``t_a`` and ``h`` are extra trailing parameters.
