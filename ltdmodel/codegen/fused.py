@@ -56,8 +56,17 @@ from scipy.sparse import csr_matrix, kron
 from scipy.sparse import eye as speye
 from scipy.sparse import vstack as spvstack
 
-from ltdmodel.codegen import kernels
-from ltdmodel.codegen.fused_c import BUFFERED, DATA, DIRECT, HEAD, HIDDEN, KERNEL, POOL
+from ltdmodel.codegen import kernels, vector_kernels
+from ltdmodel.codegen.fused_c import (
+    BUFFERED,
+    DATA,
+    DIRECT,
+    HEAD,
+    HIDDEN,
+    KERNEL,
+    POOL,
+    VECTOR_KERNEL,
+)
 
 #: task kinds (rows of four ints: kind, a, b, c)
 GROUP, CHAIN, COPY = 0, 2, 3
@@ -232,7 +241,8 @@ def source_version():
     built with other C is not taken for this one)."""
     import hashlib
 
-    return hashlib.sha256((HEAD + POOL + KERNEL + str(BLOCK)).encode()).hexdigest()[:16]
+    return hashlib.sha256((HEAD + POOL + KERNEL + VECTOR_KERNEL + vector_kernels.PRELUDE
+                           + str(BLOCK)).encode()).hexdigest()[:16]
 
 
 def _direct(line):
@@ -381,30 +391,47 @@ class Program:
     set_threads: str
 
 
-def _kernel_files(gd, funcs):
+def _kernel_text(f, kind, maths):
+    """The C of one kernel (its name written ``{kernel}``) and its inputs' declaration:
+    on vectors (:mod:`ltdmodel.codegen.vector_kernels`) where ``maths`` (the libmvec
+    functions it may call, None without AVX2) allows, else the loop under ``omp simd``
+    (the same values: that module's docstring)."""
+    # the residual's inputs read from W through the index table in the loop (DIRECT)
+    inputs = DIRECT if kind == "res" else BUFFERED
+    if maths is not None and kind == "res":  # the Jacobian's: lanes past n not gathered
+        try:
+            decl, lines, called = vector_kernels.body(f, BLOCK, maths, direct=True)
+            return vector_kernels.PRELUDE + vector_kernels.declarations(called) + \
+                VECTOR_KERNEL.format(name="{kernel}", decl=decl, inputs=inputs,
+                                     stmts="\n    ".join(lines)), inputs
+        except kernels.Unsupported:
+            pass  # the loop form, which gcc vectorises as far as it can
+    # every input read per lane: hoisted out of the loop, what depends only on uniform
+    # inputs would be computed by scalar maths, which rounds differently from the vector
+    # maths the kernels of the MX path use for it
+    try:
+        decl, lines = kernels.body(f, BLOCK)
+    except kernels.Unsupported as err:
+        raise NotFused(str(err)) from None
+    if kind == "res":
+        lines = [_direct(ln) for ln in lines]
+    return kernels.PRELUDE + kernels.declarations() + KERNEL.format(
+        name="{kernel}", decl=decl, lanes=kernels.LANES, inputs=inputs,
+        stmts="\n      ".join(lines)), inputs
+
+
+def _kernel_files(gd, funcs, maths=None):
     """One C file per kernel, named by its C: ``(files, kinds, labels, declarations,
-    names)``, ``names[group index, kind]`` the kernel's C name."""
+    names)``, ``names[group index, kind]`` the kernel's C name; ``maths``: see
+    :func:`_kernel_text`."""
     files, kinds, labels, decls, names = {}, {}, {}, {}, {}
     for fr, fj in zip(funcs["res"], funcs["jac"]):
         for kind, fg in (("res", fr), ("jac", fj)):
             if kind == "jac" and fg.f is fr.f:
                 continue  # no derivative: the residual's kernel
-            # every input read per lane: hoisted out of the loop, what depends only on
-            # uniform inputs would be computed by scalar maths, which rounds differently
-            # from the vector maths the kernels of the MX path use for it
-            try:
-                decl, lines = kernels.body(fg.f, BLOCK)
-            except kernels.Unsupported as err:
-                raise NotFused(str(err)) from None
-            inputs = BUFFERED
-            if kind == "res":  # the residual's inputs read from W in the loop (DIRECT)
-                inputs = DIRECT
-                lines = [_direct(ln) for ln in lines]
             # one file per kernel, named by its C: compiled in parallel, and the same
             # template in another train is the same file (no group size in it)
-            text = kernels.PRELUDE + kernels.declarations() + KERNEL.format(
-                name="{kernel}", decl=decl, lanes=kernels.LANES, inputs=inputs,
-                stmts="\n      ".join(lines))
+            text, inputs = _kernel_text(fg.f, kind, maths)
             kname = f"{kernel_name(text)}_{kind}"
             files[f"{kname}.c"] = text.replace("{kernel}", kname)
             kinds[f"{kname}.c"] = kind
@@ -478,18 +505,20 @@ def _schedules(gd, jp, funcs, names, arr):
     return out, work, tables
 
 
-def program(model, jacobian_program, name):
+def program(model, jacobian_program, name, maths=None):
     """The fused residual ``NAME_res(t, x, z, p) -> (ode, alg)`` and Jacobian
     ``NAME_jac(t, x, z, p) -> (ode/x, alg/x, ode/z, alg/z)`` of ``model`` (scaled as
     :meth:`Model.dae`; ``jacobian_program``: its :class:`JacobianProgram`) as C files:
     one per kernel (a template's residual, and its outputs and Jacobian values if it has
     a derivative) and one of the dispatch (pool, index tables, chain).  Raises
-    :class:`NotFused` when a template has no kernel."""
+    :class:`NotFused` when a template has no kernel.  ``maths``: the libmvec functions a
+    kernel written on vectors may call (:func:`ltdmodel.codegen.vector_kernels.available`;
+    None: every kernel in the loop form)."""
     gd = model.grouped
     jp = jacobian_program
     nx, nz, np_ = gd.nx, gd.nz, gd.np
     funcs = {"res": _groups(model, jp, False), "jac": _groups(model, jp, True)}
-    files, kinds, labels, decls, names = _kernel_files(gd, funcs)
+    files, kinds, labels, decls, names = _kernel_files(gd, funcs, maths)
     data = _Data()
     out = [HEAD.replace("{block}", str(BLOCK)), "".join(decls.values()), DATA]
     out += _model_tables(model, jp, funcs, data.array)

@@ -286,6 +286,18 @@ void {name}({inputs}, casadi_real* restrict y, casadi_int n) {{
   }}
 }}
 """
+#: a kernel written on vectors (ltdmodel.codegen.vector_kernels): four lanes a statement
+VECTOR_KERNEL = HIDDEN + """
+void {name}({inputs}, casadi_real* restrict y, casadi_int n) {{
+  /* n lanes (a multiple of LANES), eight at a time: lanes past n read the table's padding
+     (copies of the group's last instance) and are not stored */
+  casadi_int c;
+  for (c = 0; c < n; c += 8) {{
+    {decl}
+    {stmts}
+  }}
+}}
+"""
 #: a kernel's inputs: a block buffer (gathered before), or W through the index array
 BUFFERED = "const casadi_real* restrict x"
 DIRECT = "const casadi_real* restrict W, const int* restrict G"

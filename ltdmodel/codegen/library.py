@@ -71,8 +71,7 @@ LAYOUT = 14
 #: register-allocation region (about a quarter less of gcc's time on their long
 #: straight-line loops): the same jacF time; at -O1 they, or the dispatch file (the chain
 #: program's loop), made jacF slower (benchmarks/bench_build_cold.py --runtime, its results file)
-FUSED_LEVELS = (("res", "-O1"), ("jac", "-O2 -fno-gcse -fira-region=one"),
-                ("dispatch", "-O2"))
+FUSED_LEVELS = (("res", "-O1"), ("jac", "-O1"), ("dispatch", "-O2"))
 #: the folder of the compiled kernels (object files by their C and flags), beside the
 #: libraries
 KERNEL_STORE = "kernels"
@@ -359,9 +358,11 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     t0 = _clock("chain program", t0)
     if fused and not derivatives:
         from ltdmodel.codegen import fused as fusedmod
+        from ltdmodel.codegen import vector_kernels
 
         try:
-            fp = fusedmod.program(model, program, f"ltd{key}")
+            fp = fusedmod.program(model, program, f"ltd{key}",
+                                  maths=vector_kernels.available(vec_flags))
             _clock("kernels C", t0)
             return _fused_library(compiler, (*flags, *vec_flags), libs, tmp, fp)
         except fusedmod.NotFused:
