@@ -31,6 +31,9 @@ PRELUDE = r"""#include <math.h>
 #endif
 typedef double ltdv_d __attribute__((vector_size(32)));
 typedef long long ltdv_m __attribute__((vector_size(32)));
+static inline ltdv_d ltdv_load(const double* p) {
+  ltdv_d r; __builtin_memcpy(&r, p, sizeof r); return r;
+}
 static inline ltdv_d ltdv_gather(const double* W, const int* g) {
   return (ltdv_d){W[g[0]], W[g[1]], W[g[2]], W[g[3]]};
 }
@@ -104,6 +107,8 @@ def body(f, n, maths, direct=False):
             or not f.sparsity_out(0).is_dense():
         raise Unsupported(f"{f.name()}: one dense input and one dense output expected")
     lines, used, called = [], set(), set()
+    version = {}  # work register -> how often written: (register, version) is a value
+    consts, trig = set(), {}  # the values that are constants; value -> sin/cos taken of it
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         i, o = f.instruction_input(k), f.instruction_output(k)
@@ -111,11 +116,26 @@ def body(f, n, maths, direct=False):
         if fn is not None:
             if fn not in maths:
                 raise Unsupported(f"{f.name()}: no vector {fn} in this machine's libmvec")
+            args = [(r, version.get(r, 0)) for r in (i[:2] if fn in _MATHS2.values()
+                                                       else i[:1])]
+            # what gcc rewrites in the loop form, which would then differ: a call with a
+            # constant operand (pow(x, 2.0) becomes x*x) and sin and cos of one value
+            # (one scalar sincos, which leaves the whole loop scalar)
+            if any(a in consts for a in args):
+                raise Unsupported(f"{f.name()}: {fn} of a constant")
+            if fn in ("sin", "cos"):
+                trig.setdefault(args[0], set()).add(fn)
+                if len(trig[args[0]]) == 2:
+                    raise Unsupported(f"{f.name()}: sin and cos of one value")
             called.add(fn)
+        if op != ca.OP_OUTPUT:
+            version[o[0]] = version.get(o[0], 0) + 1
+            if op == ca.OP_CONST:
+                consts.add((o[0], version[o[0]]))
         if op == ca.OP_INPUT:
             at = f"{i[1] * n} + c"
             lines.append(f"w{o[0]} = ltdv_gather(W, G + {at});" if direct
-                         else f"w{o[0]} = ltdv_load(x + {at});")  # not used yet
+                         else f"w{o[0]} = ltdv_load(x + {at});")
         elif op == ca.OP_OUTPUT:
             lines.append(f"ltdv_store(y + {o[1] * n} + c, w{i[0]});")
         elif op == ca.OP_CONST:
