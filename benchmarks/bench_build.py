@@ -56,6 +56,7 @@ def one_build(case, templates, warm):
     from ltdmodel.studies.rigs import build_train
 
     from ltdmodel.codegen import library
+    from ltdmodel.codegen.kernels import prefetch_vector_flags
     from ltdmodel.compiler import PASSES, Compilation
     from ltdmodel.modelling.templates import direct_building
     from ltdmodel.solvers.simulate import integrator
@@ -72,6 +73,7 @@ def one_build(case, templates, warm):
     def build():
         return build_train(gear, wagons, locomotives=locos)
 
+    prefetch_vector_flags()  # as the build of `ltd run` starts (record.built): a cold cache
     if templates:
         train = clock("train", build)
     else:

@@ -20,6 +20,7 @@ import ltdmodel.components
 
 import ltdmodel as ltd
 from ltdmodel.codegen import library, model_cache
+from ltdmodel.codegen.kernels import prefetch_vector_flags
 from ltdmodel.config import codegen_enabled, model_cache_enabled
 from ltdmodel.modelling.collection import collection_paused
 
@@ -82,6 +83,8 @@ def built(inputs, build, packages=()):
         if hit is not None:
             model, record = hit
             return record, model, time.perf_counter() - tb
+    if codegen_enabled():  # a cold cache: the compiler's probe beside the train's build
+        prefetch_vector_flags()
     with collection_paused():  # nothing a build makes is garbage (modelling.collection)
         train = build()
         model = ltd.compile(train)

@@ -303,9 +303,14 @@ def vector_flags(compiler="gcc"):
     the classic exp, log, pow, sin, cos; linked with ``-z defs`` so that a missing vector
     symbol fails the build, not a run), else scalar maths in the vectorised loop.  The
     result is kept in the cache folder (:func:`_probe_record`), so a process does not
-    run the probe's two compilations again (about 0.26 s)."""
+    run the probe's two compilations again (about 0.26 s); on a cold cache
+    :func:`prefetch_vector_flags` starts them while the train is built."""
     if compiler in _PROBED:
         return _PROBED[compiler]
+    if compiler in _PREFETCH:  # the probe started by prefetch_vector_flags: its result
+        _PREFETCH[compiler].join()
+        if compiler in _PROBED:
+            return _PROBED[compiler]
     record = _probe_record(compiler)
     try:  # probed before on this machine with this compiler: its record (two gcc runs less)
         flags, libs = json.loads(record.read_text())
@@ -313,7 +318,13 @@ def vector_flags(compiler="gcc"):
         return _PROBED[compiler]
     except (OSError, ValueError, TypeError):
         pass
-    chosen = _probe(compiler)
+    return _probed(compiler, record, _probe_sources())
+
+
+def _probed(compiler, record, sources):
+    """The probe of ``sources`` (:func:`_probe_sources`) run, its result kept in
+    ``_PROBED`` and written to ``record``."""
+    chosen = _probe(compiler, sources)
     _PROBED[compiler] = chosen
     try:
         record.parent.mkdir(parents=True, exist_ok=True)
@@ -324,6 +335,30 @@ def vector_flags(compiler="gcc"):
     except OSError:
         pass  # a read-only cache: probed again next time
     return chosen
+
+
+#: the probes running in the background (prefetch_vector_flags): compiler -> its thread
+_PREFETCH = {}
+
+
+def prefetch_vector_flags(compiler="gcc"):
+    """Start :func:`vector_flags`'s probe in a thread of its own when its record is not in
+    the cache folder (a cold cache): its gcc runs then overlap the train's construction
+    and the compile passes, on the second CPU, instead of adding to the build.  Its C is
+    written here, the thread only runs the compiler (CasADi is called from one thread).
+    Nothing to do when the probe is known or there is no compiler."""
+    if compiler in _PROBED or compiler in _PREFETCH or shutil.which(compiler) is None:
+        return
+    record = _probe_record(compiler)
+    if record.exists():
+        return
+    import threading
+
+    sources = _probe_sources()
+    thread = threading.Thread(target=_probed, args=(compiler, record, sources),
+                              name="ltdmodel-probe", daemon=True)
+    _PREFETCH[compiler] = thread
+    thread.start()
 
 
 def compiler_identity(compiler):
@@ -346,31 +381,39 @@ def _probe_record(compiler):
     return cache_dir() / f"probe_{hashlib.sha256(repr(ident).encode()).hexdigest()[:16]}.json"
 
 
-def _probe(compiler):
-    """The probe itself: test kernels compiled and linked (see :func:`vector_flags`)."""
+def _probe_sources():
+    """The probe's candidates, the first that compiles and links chosen: ``(flags, libs,
+    C)`` each (AVX2 when the CPU has it, then baseline; all of VECTOR_MATHS, then the
+    classic five, then none)."""
     isas = [("-mavx2",), ()] if _cpu_has("avx2") else [()]
     sets = [VECTOR_MATHS, ("exp", "log", "pow", "sin", "cos")]
-    candidates = [(isa, fns) for isa in isas for fns in sets] + [((), ())]
-    chosen = ((), ("-lm",))
+    out = []
+    for isa, fns in [(isa, fns) for isa in isas for fns in sets] + [((), ())]:
+        x = ca.SX.sym("x", 2)
+        calls = [getattr(ca, "power" if fn == "pow" else fn)(x[0], x[1])
+                 if fn in ("pow", "atan2", "hypot") else getattr(ca, fn)(x[0])
+                 for fn in fns]
+        probe = ca.Function("probe", [x], [ca.vertcat(x[0], *calls)])
+        flags = KERNEL_FLAGS + isa + tuple(f"-DLTD_VM_{fn}" for fn in fns)
+        libs = ("-Wl,-z,defs", "-lmvec", "-lm") if fns else ("-lm",)
+        out.append((flags, libs, source([(probe, 8, "probe")])))
+    return out
+
+
+def _probe(compiler, sources):
+    """The probe itself: the test kernels of ``sources`` compiled and linked in turn (see
+    :func:`vector_flags`); the first that builds is chosen."""
     with tempfile.TemporaryDirectory() as tmp:
-        for isa, fns in candidates:
-            x = ca.SX.sym("x", 2)
-            calls = [getattr(ca, "power" if fn == "pow" else fn)(x[0], x[1])
-                     if fn in ("pow", "atan2", "hypot") else getattr(ca, fn)(x[0])
-                     for fn in fns]
-            probe = ca.Function("probe", [x], [ca.vertcat(x[0], *calls)])
+        for flags, libs, text in sources:
             src = os.path.join(tmp, "probe.c")
-            Path(src).write_text(source([(probe, 8, "probe")]))
-            flags = KERNEL_FLAGS + isa + tuple(f"-DLTD_VM_{fn}" for fn in fns)
-            libs = ("-Wl,-z,defs", "-lmvec", "-lm") if fns else ("-lm",)
+            Path(src).write_text(text)
             obj, so = os.path.join(tmp, "p.o"), os.path.join(tmp, "p.so")
             ok = all(subprocess.run(cmd, capture_output=True).returncode == 0 for cmd in (
                 [compiler, "-O2", *flags, "-fPIC", "-c", src, "-o", obj],
                 [compiler, "-shared", obj, "-o", so, *libs]))
             if ok:
-                chosen = (flags, libs)
-                break
-    return chosen
+                return flags, libs
+    return (), ("-lm",)
 
 
 def describe(compiler="gcc"):

@@ -358,11 +358,9 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     t0 = _clock("chain program", t0)
     if fused and not derivatives:
         from ltdmodel.codegen import fused as fusedmod
-        from ltdmodel.codegen import vector_kernels
 
         try:
-            fp = fusedmod.program(model, program, f"ltd{key}",
-                                  maths=vector_kernels.available(vec_flags))
+            fp = fused_program(model, compiler, key, program)
             _clock("kernels C", t0)
             return _fused_library(compiler, (*flags, *vec_flags), libs, tmp, fp)
         except fusedmod.NotFused:
@@ -413,6 +411,19 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     fs = _grouped_functions(model, kernel=lambda g, kind, f: ext.get((g.name, kind)),
                             chain=lambda values: chain(values))
     return fs, objects, libs
+
+
+def fused_program(model, compiler="gcc", key=None, program=None):
+    """The fused program (:class:`ltdmodel.codegen.fused.Program`) of ``model`` as its
+    library is built: named by its :func:`grouped_key` (``key``), on its Jacobian program
+    (``program``), its residual kernels on vectors where this machine's kernel flags allow
+    (:func:`ltdmodel.codegen.vector_kernels.available`)."""
+    from ltdmodel.codegen import fused, kernels, vector_kernels
+
+    key = key or grouped_key(model, compiler)
+    program = program if program is not None else _program(model)
+    flags, _ = kernels.vector_flags(compiler)
+    return fused.program(model, program, f"ltd{key}", maths=vector_kernels.available(flags))
 
 
 def level_flags(flags, kind):

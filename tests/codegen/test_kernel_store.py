@@ -25,7 +25,7 @@ def consist(wagons):
 
 def kernel_files(model):
     """The kernel files of ``model``'s fused program (its dispatch file left out)."""
-    fp = fused.program(model, library._program(model), f"ltd{library.grouped_key(model)}")
+    fp = library.fused_program(model)
     return {name for name, kind in fp.kinds.items() if kind != "dispatch"}
 
 

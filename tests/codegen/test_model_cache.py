@@ -3,6 +3,7 @@ it was saved from, its key follows every source file and input, and a bad file i
 removed with a warning and built again."""
 
 import json
+import shutil
 import time
 import types
 
@@ -131,6 +132,30 @@ def test_the_kernels_probe_is_kept_on_disk_and_probed_again_if_unreadable(codege
     record.write_text("{not json")
     assert kernels.vector_flags() == flags  # probed again and kept
     assert [list(v) for v in flags] == json.loads(record.read_text())
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler")
+def test_on_a_cold_cache_the_probe_runs_beside_the_build(codegen_cache, monkeypatch):
+    """prefetch_vector_flags() starts the probe in a thread when its record is missing;
+    vector_flags() then waits for it and has its result, the probe's as run directly;
+    with the record on disk it starts nothing."""
+    from ltdmodel.codegen import kernels
+
+    monkeypatch.setattr(kernels, "_PROBED", {})
+    direct = kernels.vector_flags()
+    (record,) = codegen_cache.glob("probe_*.json")
+    record.unlink()
+    monkeypatch.setattr(kernels, "_PROBED", {})
+    monkeypatch.setattr(kernels, "_PREFETCH", {})
+    kernels.prefetch_vector_flags()
+    thread = kernels._PREFETCH["gcc"]
+    assert thread.name == "ltdmodel-probe"
+    assert kernels.vector_flags() == direct and not thread.is_alive()
+    assert record.exists()
+    monkeypatch.setattr(kernels, "_PROBED", {})
+    monkeypatch.setattr(kernels, "_PREFETCH", {})
+    kernels.prefetch_vector_flags()
+    assert kernels._PREFETCH == {}  # known: nothing started
 
 
 def test_only_the_most_recently_used_entries_are_kept(saved, monkeypatch):
