@@ -41,7 +41,7 @@ CASES = {"212-wedge": ("wedge", None, 2), "212-lookup": ("lookup", None, 2),
 #: the targets of issue 23 (s): (vehicles, cache) -> build
 TARGETS = {("212", "warm"): 0.5, ("212", "cold"): 2.0, ("848", "warm"): 2.0,
            ("848", "cold"): 6.0}
-PHASES = ("train", "flatten", "connect", "aliases", "definitions", "structure", "assemble",
+PHASES = ("ahead", "train", "flatten", "connect", "aliases", "definitions", "structure", "assemble",
           "grouping", "key", "C", "model cache", "integrator")
 
 
@@ -53,9 +53,10 @@ def one_build(case, templates, warm):
     """In this process: the build of ``case`` by phase (s) and the process's peak (MB)."""
     import numpy as np
     from ltdmodel.components.train.spec import TOLERANCES
-    from ltdmodel.studies.rigs import build_train
+    from ltdmodel.studies.rigs import build_train, proxy_wagons
 
-    from ltdmodel.codegen import library
+    from ltdmodel import compile as compile_model
+    from ltdmodel.codegen import ahead, library
     from ltdmodel.codegen.kernels import prefetch_vector_flags
     from ltdmodel.compiler import PASSES, Compilation
     from ltdmodel.modelling.templates import direct_building
@@ -73,7 +74,12 @@ def one_build(case, templates, warm):
     def build():
         return build_train(gear, wagons, locomotives=locos)
 
-    prefetch_vector_flags()  # as the build of `ltd run` starts (record.built): a cold cache
+    # as the build of `ltd run` starts (record.built): the probe, and on an empty store of
+    # compiled kernels a small train's kernels compiled ahead (ltdmodel.codegen.ahead)
+    prefetch_vector_flags()
+    if not warm and ahead.store_is_empty():
+        clock("ahead", lambda: ahead.start(
+            compile_model(build_train(gear, proxy_wagons(locos), locomotives=locos))))
     if templates:
         train = clock("train", build)
     else:

@@ -20,6 +20,7 @@ Definitions (docs/validation.md):
   locomotive).
 """
 
+import argparse
 import time
 
 import ltdmodel.studies
@@ -39,6 +40,7 @@ from ltdmodel.studies.rigs import (  # noqa: F401 - the former names of this mod
     analyse,
     build_train,
     consist_path,
+    proxy_wagons,
     run_braking,
     series,
     stop_time,
@@ -78,6 +80,13 @@ def study_train(args):
                        brake=getattr(args, "brake", "calibrated"))
 
 
+def proxy_train(args):
+    """A small train of the study's vehicles (rigs.proxy_wagons): its kernels are compiled
+    ahead on a machine's first build (components.train.record.built)."""
+    wagons = proxy_wagons(getattr(args, "locomotives", 2))
+    return study_train(argparse.Namespace(**{**vars(args), "wagons": wagons}))
+
+
 def study_inputs(args):
     """What the train of ``study_train(args)`` depends on besides the sources (the key of
     the whole-model cache, components.train.record.built)."""
@@ -104,7 +113,7 @@ def run(args):
         raise ltd.ModelError(message)
     # the train's record and compiled model, from the model cache on a warm run
     train, model, _ = built(study_inputs(args), lambda: study_train(args),
-                            (ltdmodel.studies,))
+                            (ltdmodel.studies,), proxy=lambda: proxy_train(args))
     build = time.perf_counter() - tb
     model, res, compile_time = run_braking(train, model=model)
     a = analyse(train, res)

@@ -62,6 +62,13 @@ def consist_path(name="shuohuang_1p1.toml"):
     return resources.files("ltdmodel.studies") / "consists" / name
 
 
+def proxy_wagons(locomotives=2):
+    """The wagons of a small train of a study's vehicles, whose kernels are compiled ahead
+    on a machine's first build (ltdmodel.codegen.ahead): three behind each locomotive, at
+    least six (its templates those of the study's train: the same kernels)."""
+    return max(6, 3 * locomotives)
+
+
 def build_train(gear="wedge", wagons=None, speed_kmh=79.6, params=None, consist=None,
                 locomotives=2, tables="softplus", brake_commands=None, **train_kw):
     """The study's train: the consist file, or ``wagons`` wagons split evenly behind

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import ltdmodel.components
 
 import ltdmodel as ltd
-from ltdmodel.codegen import library, model_cache
+from ltdmodel.codegen import ahead, library, model_cache
 from ltdmodel.codegen.kernels import prefetch_vector_flags
 from ltdmodel.config import codegen_enabled, model_cache_enabled
 from ltdmodel.modelling.collection import collection_paused
@@ -66,7 +66,7 @@ class TrainRecord:
         return self.description
 
 
-def built(inputs, build, packages=()):
+def built(inputs, build, packages=(), proxy=None):
     """``(record, model, build_s)`` of the train ``build()`` makes from ``inputs``: from
     the whole-model cache when it holds this build (same ``inputs``, same sources of
     ltdmodel, the component library and ``packages``, same versions), else built,
@@ -74,7 +74,9 @@ def built(inputs, build, packages=()):
     on besides the sources (the build's arguments, the bytes of its input files).
     ``build_s``: the time this took (s).  The cache is used only where the compiled
     library is (``LTDMODEL_CODEGEN`` not "0", a C compiler) and unless
-    ``LTDMODEL_MODEL_CACHE=0``."""
+    ``LTDMODEL_MODEL_CACHE=0``.  ``proxy``: a function making a small train of the same
+    vehicles, whose kernels are compiled ahead on a machine's first build (an empty store
+    of compiled kernels: :mod:`ltdmodel.codegen.ahead`)."""
     tb = time.perf_counter()
     use = model_cache_enabled() and codegen_enabled() and library.compiler_available()
     if use:
@@ -83,9 +85,12 @@ def built(inputs, build, packages=()):
         if hit is not None:
             model, record = hit
             return record, model, time.perf_counter() - tb
-    if codegen_enabled():  # a cold cache: the compiler's probe beside the train's build
+    compiled = codegen_enabled() and library.compiler_available()
+    if compiled:  # a cold cache: the compiler's probe beside the train's build
         prefetch_vector_flags()
     with collection_paused():  # nothing a build makes is garbage (modelling.collection)
+        if compiled and proxy is not None and ahead.store_is_empty():
+            ahead.start(ltd.compile(proxy()))  # its kernels, compiled as the train is built
         train = build()
         model = ltd.compile(train)
         record = TrainRecord.of(train)

@@ -337,6 +337,21 @@ def _probed(compiler, record, sources):
     return chosen
 
 
+def likely_vector_flags(compiler="gcc"):
+    """:func:`vector_flags` if known (probed, or its record on disk), else what the probe
+    chooses on a machine that has all it tries first (its first candidate), without
+    waiting for it: for work done ahead (:mod:`ltdmodel.codegen.ahead`), checked against
+    the probe's choice before it is used."""
+    if compiler in _PROBED:
+        return _PROBED[compiler]
+    try:
+        flags, libs = json.loads(_probe_record(compiler).read_text())
+        return tuple(flags), tuple(libs)
+    except (OSError, ValueError, TypeError):
+        flags, libs, _ = _probe_sources()[0]
+        return tuple(flags), tuple(libs)
+
+
 #: the probes running in the background (prefetch_vector_flags): compiler -> its thread
 _PREFETCH = {}
 

@@ -433,16 +433,26 @@ def level_flags(flags, kind):
     return (*level, *(f for f in flags if not f.startswith("-O")))
 
 
+def stored_kernel(store, fname, text, flags, compiler):
+    """The file in the store of compiled kernels (``store``) of the kernel ``fname`` of C
+    ``text`` compiled with ``flags`` by ``compiler``: named by a hash of the three."""
+    from ltdmodel.codegen.kernels import compiler_identity
+
+    h = hashlib.sha256(repr((text, flags, compiler_identity(compiler))).encode())
+    return Path(store) / f"{fname[:-2]}_{h.hexdigest()[:16]}.o"
+
+
 def _fused_objects(compiler, flags, fp, tmp):
     """The object files of the fused program ``fp``: each kernel's from the store of
     compiled kernels (:data:`KERNEL_STORE` beside the libraries, by a hash of its C, the
     compiler and the flags) when it is there, else compiled with the dispatch file (in
-    parallel) and put there.  The dispatch file, which has the train's tables, is always
-    compiled."""
-    from ltdmodel.codegen.kernels import compiler_identity
+    parallel) and put there; a kernel being compiled ahead (:mod:`ltdmodel.codegen.ahead`)
+    is waited for once the others are compiled.  The dispatch file, which has the train's
+    tables, is always compiled."""
+    from ltdmodel.codegen import ahead
 
     store = Path(tmp).parent / KERNEL_STORE
-    objects, sources, flags_of, keep = [], [], {}, {}
+    objects, sources, flags_of, keep, later = [], [], {}, {}, []
     stats["labels"].update(fp.labels)
     for fname, data in fp.data.items():  # the dispatch file's tables (its .incbin)
         (Path(tmp) / fname).write_bytes(data)
@@ -451,8 +461,11 @@ def _fused_objects(compiler, flags, fp, tmp):
         own = level_flags(flags, kind)
         src = str(Path(tmp) / fname)
         if kind != "dispatch":
-            h = hashlib.sha256(repr((text, own, compiler_identity(compiler))).encode())
-            stored = store / f"{fname[:-2]}_{h.hexdigest()[:16]}.o"
+            stored = stored_kernel(store, fname, text, own, compiler)
+            running = ahead.claim(stored)
+            if running is not None:  # compiled ahead right now: taken when it is done
+                later.append((running, stored, src, text, own))
+                continue
             if stored.exists():
                 objects.append(str(stored))
                 stats["kernels_found"] += 1
@@ -461,7 +474,26 @@ def _fused_objects(compiler, flags, fp, tmp):
         Path(src).write_text(text)
         sources.append(src)
         flags_of[src] = own
-    for obj in _compile_parallel(compiler, flags, sources, flags_of):
+    objects += _compiled(compiler, flags, sources, flags_of, keep, store)
+    sources = []
+    for done, stored, src, text, own in later:
+        done.wait()
+        if stored.exists():
+            objects.append(str(stored))
+            stats["kernels_found"] += 1
+        else:  # it failed ahead: compiled here, where its error is reported
+            keep[src[:-2] + ".o"] = stored
+            Path(src).write_text(text)
+            sources.append(src)
+            flags_of[src] = own
+    return objects + _compiled(compiler, flags, sources, flags_of, keep, store)
+
+
+def _compiled(compiler, flags, sources, flags_of, keep, store):
+    """The objects of ``sources`` compiled in parallel, those in ``keep`` moved into the
+    store."""
+    objects = []
+    for obj in _compile_parallel(compiler, flags, sources, flags_of) if sources else ():
         if obj in keep:
             try:
                 store.mkdir(exist_ok=True)

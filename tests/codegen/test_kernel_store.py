@@ -4,6 +4,7 @@ block), so a new train made of templates compiled before compiles only its dispa
 and the kernels it adds, with the values of a build from nothing, bit for bit."""
 
 import shutil
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -91,3 +92,46 @@ def test_a_kernel_has_the_same_c_whatever_its_group_size():
     # block b, input j, lane c at b * 2 * BLOCK + j * BLOCK + c
     b, j, c = 2, 1, 5
     assert table[b * 2 * fused.BLOCK + j * fused.BLOCK + c] == gather[j, b * fused.BLOCK + c]
+
+
+@pytest.mark.slow
+def test_kernels_compiled_ahead_from_a_small_train_are_the_trains(tmp_path, monkeypatch,
+                                                                   codegen_cache):
+    """ahead.start compiles a small train's kernels into the store in the background; the
+    larger train's build takes them from there (waiting for one being compiled) and
+    compiles the rest, its values those of a build from nothing, bit for bit."""
+    from ltdmodel.codegen import ahead
+
+    small, large = ltd.compile(consist(3)), ltd.compile(consist(9))
+    store = tmp_path / "libs"
+    assert ahead.store_is_empty(store)
+    queued = ahead.start(small, directory=store)
+    assert queued == len(kernel_files(small))
+    n = len(library.stats["gcc"])
+    built = library.grouped_library_functions(large, directory=store)
+    rows = library.stats["gcc"][n:]
+    done_ahead = {r[0].split(" ")[0] for r in rows if r[0].endswith("(ahead)")}
+    compiled = {r[0] for r in rows if not r[0].endswith("(ahead)")}
+    assert done_ahead, "the thread compiled none of them"
+    assert done_ahead.isdisjoint(compiled)  # no kernel compiled twice
+    assert done_ahead | compiled >= kernel_files(large)
+    assert not ahead.store_is_empty(store)
+    fresh = library.grouped_library_functions(large, directory=tmp_path / "fresh")
+    for t, xs, z in points(large):
+        assert_identical(evaluate(*built, large, t, xs, z), evaluate(*fresh, large, t, xs, z))
+
+
+def test_kernels_written_for_other_flags_than_the_probes_are_not_compiled(tmp_path,
+                                                                          monkeypatch):
+    """Written before the probe's choice is known, a small train's kernels are compiled
+    ahead only if the probe chose the flags they were written for."""
+    from ltdmodel.codegen import ahead, kernels
+
+    monkeypatch.setattr(kernels, "likely_vector_flags",
+                        lambda compiler="gcc": (("-DLTD_VM_exp",), ("-lm",)))
+    store = tmp_path / "libs"
+    monkeypatch.setattr(ahead, "_compile", lambda *a: pytest.fail("compiled ahead"))
+    assert ahead.start(ltd.compile(consist(3)), directory=store) > 0
+    for thread in [t for t in threading.enumerate() if t.name == "ltdmodel-ahead"]:
+        thread.join()
+    assert ahead.store_is_empty(store)
