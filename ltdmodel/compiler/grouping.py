@@ -490,6 +490,107 @@ def _rebuild(f, lift):
     return ca.vertcat(x, c), ca.vertcat(*out)
 
 
+def _instruction_dag(f):
+    """The instructions of ``f`` (one vector input, one vector output, no calls) as a
+    graph: per instruction ``(op, the instructions whose values it reads, the input's
+    element or the constant's value)`` (None for an output), and per output element the
+    instruction whose value it takes."""
+    work, nodes, outs = {}, [], [None] * f.size1_out(0)
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        i, o = f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            outs[o[1]] = work[i[0]]
+            nodes.append(None)
+            continue
+        if op == ca.OP_INPUT:
+            nodes.append((op, (), i[1]))
+        elif op == ca.OP_CONST:
+            nodes.append((op, (), f.instruction_constant(k)))
+        else:
+            nodes.append((op, tuple(work[r] for r in i), None))
+        work[o[0]] = k
+    return nodes, outs
+
+
+def _same_arithmetic(a, b):
+    """Whether the unit of graph ``b`` (:func:`_instruction_dag`) computes the operations
+    of the template of graph ``a`` on its own inputs and constants: both graphs read from
+    their outputs down are the same expression, operation for operation (operands in
+    order), leaves aside; then ``(inputs, constants)``: per input element of ``a`` the
+    element of ``b`` read there, per constant instruction of ``a`` the value ``b`` has
+    there (consistent: ``a``'s input or constant read in two places is ``b``'s same one
+    there; ``b`` may read one constant node where ``a`` has two, as CasADi keeps equal
+    constants as one node, but not one input where ``a`` reads two: the template's
+    Jacobian would add the two derivatives in another order than ``b``'s own).  None if
+    not."""
+    (na, oa), (nb, ob) = a, b
+    if len(oa) != len(ob):
+        return None
+    inputs, consts, seen = {}, {}, set()
+    todo = list(zip(oa, ob))
+    while todo:
+        pair = todo.pop()
+        if pair in seen:
+            continue
+        seen.add(pair)
+        x, y = na[pair[0]], nb[pair[1]]
+        if x[0] != y[0] or len(x[1]) != len(y[1]):
+            return None
+        if x[0] == ca.OP_INPUT:
+            if inputs.setdefault(x[2], y[2]) != y[2]:
+                return None
+        elif x[0] == ca.OP_CONST:
+            if consts.setdefault(pair[0], y[2]).hex() != y[2].hex():  # bit for bit
+                return None
+        else:
+            todo.extend(zip(x[1], y[1]))
+    if len(set(inputs.values())) != len(inputs):
+        return None
+    return inputs, consts
+
+
+def _merge_singletons(pending, kinds):
+    """Put each structure of one instance into a structure of more instances of the same
+    level and kind whose arithmetic it has with other constant values
+    (:func:`_same_arithmetic`): CasADi keeps equal constants as one node, so a brake
+    cylinder whose two constants happen to be equal (equidistant from two locomotives of
+    the same lag) has one constant instruction fewer than the others, and would be a
+    template of its own (a kernel and a Jacobian kernel more in the C phase).  The
+    template of the larger structure gives the same operations on the same values: the
+    instance joins it (in unit order) with its inputs and constants in that template's
+    order; its constants that differ from the others' are lifted as any others are."""
+    def dag(key):
+        if key not in dags:
+            dags[key] = _instruction_dag(pending[key][0]["f"])
+        return dags[key]
+
+    dags = {}
+    groups = sorted((k for k, inst in pending.items() if len(inst) > 1 and not inst[0]["calls"]),
+                    key=lambda k: -len(pending[k]))
+    for key in [k for k, inst in pending.items() if len(inst) == 1 and not inst[0]["calls"]]:
+        (d,) = pending[key]
+        n_out = d["f"].size1_out(0)
+        for big in groups:
+            f = pending[big][0]["f"]
+            if (big[0] != key[0] or kinds[big] != kinds[key] or f.size1_out(0) != n_out
+                    or f.n_instructions() < d["f"].n_instructions()):
+                continue
+            found = _same_arithmetic(dag(big), dag(key))
+            if found is None:
+                continue
+            inputs, consts = found
+            const_k = [k for k, node in enumerate(dag(big)[0])
+                       if node is not None and node[0] == ca.OP_CONST]
+            inst = pending[big]
+            joined = dict(d, slots=[d["slots"][inputs[r]] for r in range(f.size1_in(0))],
+                          consts=[consts[k] for k in const_k], f=None)
+            at = next((n for n, e in enumerate(inst) if e["unit"] > d["unit"]), len(inst))
+            inst.insert(at, joined)
+            del pending[key]
+            break
+
+
 def _defs_read(index, def_unit, exprs):
     """The defined variables that the expressions ``exprs`` read."""
     if not exprs:
@@ -715,7 +816,8 @@ def group_by_type(*, syms, index, slot, defs, def_reads, def_owner, rows, row_ow
         kinds.setdefault(key, owner_type.get(owners[ms[0]], "Component"))
         pending[key].append({"name": "+".join(owners[u] for u in ms), "slots": slots,
                              "consts": consts, "calls": calls, "f": f, "outs": outs_d,
-                             "rows": rk})
+                             "rows": rk, "unit": k})
+    _merge_singletons(pending, kinds)
 
     # constants that differ between instances of one structure become inputs, read from a
     # constant block of W (units with calls are grouped only when identical, above)

@@ -195,3 +195,56 @@ def test_the_model_and_its_library_key_are_those_of_the_passes_before(train, mon
 @pytest.mark.parametrize("train", list(ORDERED_DIGESTS))
 def test_the_model_in_the_state_order_of_the_sparse_lu(train):
     assert digests(train) == ORDERED_DIGESTS[train]
+
+
+def _dag(e, x):
+    return grouping._instruction_dag(ca.Function("u", [x], [e]))
+
+
+def test_the_same_arithmetic_with_one_constant_node_for_two():
+    """CasADi keeps equal constants as one node: ``x*2.5 + y*2.5`` has one constant
+    instruction where ``x*2.5 + y*4`` has two; the first is the second's operations on
+    its own values (inputs and constants mapped in the second's order)."""
+    x = ca.SX.sym("x", 2)
+    two = _dag(x[0] * 2.5 + ca.sin(x[1]) * 4.0, x)
+    one = _dag(x[1] * 2.5 + ca.sin(x[0]) * 2.5, x)  # inputs swapped too
+    inputs, consts = grouping._same_arithmetic(two, one)
+    assert inputs == {0: 1, 1: 0}
+    assert sorted(consts.values()) == [2.5, 2.5]
+    # another operation, another wiring, or one input where the template reads two (its
+    # Jacobian would sum the two derivatives in its own order)
+    assert grouping._same_arithmetic(two, _dag(x[0] * 2.5 + ca.cos(x[1]) * 4.0, x)) is None
+    assert grouping._same_arithmetic(two, _dag(ca.sin(x[1]) * 4.0 + x[0] * 2.5, x)) is None
+    assert grouping._same_arithmetic(two, _dag(x[0] * 2.5 + ca.sin(x[0]) * 4.0, x)) is None
+    # two constants of the template where the unit has different values: not one node
+    assert grouping._same_arithmetic(one, two) is None
+
+
+def _residual_and_jacobian(g, seed=3):
+    import numpy as np
+
+    x, z = ca.MX.sym("x", g.nx), ca.MX.sym("z", g.nz)
+    p, t = ca.MX.sym("p", g.np), ca.MX.sym("t")
+    f = ca.Function("j", [x, z, p, t], list(g.expressions(x, z, p, t, jacobian=True)))
+    rng = np.random.default_rng(seed)
+    out = f(rng.standard_normal(g.nx), rng.standard_normal(g.nz), rng.uniform(0.5, 2, g.np), 30.)
+    return [np.asarray(ca.DM(o).nonzeros()).tobytes() for o in out], out[2].sparsity()
+
+
+def test_a_brake_cylinder_with_two_equal_constants_joins_the_others(monkeypatch):
+    """Seven wagons behind three locomotives: the middle wagon between the two remote ones
+    is equidistant from both (the same lag), so two constants of its pipe law are one node
+    and its brake cylinder's structure has one instruction fewer.  It joins the other six
+    brake cylinders' template, and the grouped DAE computes the same: its residual and
+    Jacobian are those of the pass without the merge, bit for bit."""
+    model = ltd.compile(build_train("wedge", 7, locomotives=3))
+    merged = model.grouped
+    brakes = [(name, n) for name, n, *_ in merged.summary() if name.startswith("Brake")]
+    assert brakes == [("BrakeCylinder_0", 7)]
+    # vehicles 1, 4 and 8 are the locomotives; brk6 is the middle one's, in unit order
+    assert [o for x in merged.groups for o in x.owners if o.startswith("brk")] == [
+        f"brk{k}" for k in (2, 3, 5, 6, 7, 9, 10)]
+    monkeypatch.setattr(grouping, "_merge_singletons", lambda pending, kinds: None)
+    apart = ltd.compile(build_train("wedge", 7, locomotives=3)).grouped
+    assert [x.owners for x in apart.groups if x.name.startswith("Brake")][1] == ["brk6"]
+    assert _residual_and_jacobian(merged) == _residual_and_jacobian(apart)
