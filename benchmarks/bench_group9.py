@@ -13,6 +13,10 @@ start perturbed at random, compared bit for bit; "same DAE": their digests
 (tests/compiler/test_grouping_pass.py's ``grouped_digest``; not expected where this tree
 merged a structure of one instance into a larger one).
 
+With ``--unprinted``, an estimate that is not exact (:class:`_Unprinted`): the pass with
+every unit after the first of its fingerprint keyed without its print, what a key known
+from the instances' bindings would leave of it.
+
 (b) With ``--c-phase``, the 848 case: the C phase (``library.grouped_dae_function``, gcc
 on the kernels) in a fresh process with an empty library cache, this tree with and without
 ``_merge_singletons``, alternating (wall time, and CPU time of the process and its
@@ -119,6 +123,65 @@ def grouping_case(case, rev, repeats):
             "same_arithmetic": values(b) == values(n)}
 
 
+class _Unprinted:
+    """For the estimate only (not exact): ``_Structures.key`` with the print of every unit
+    after the first of its (level, inputs, outputs, instructions, work size) replaced by
+    that fingerprint, the constants read at the first one's positions: what a key known
+    without reading the unit's print (ltdmodel.modelling.instances' bindings) would leave
+    of the pass, the unit's Function still built."""
+
+    def __init__(self, grouping):
+        self.grouping, self.known = grouping, {}
+
+    def __enter__(self):
+        cls = self.grouping._Structures
+        self.real = real = cls.key
+        known = self.known
+
+        def key(structures, level, h, inputs, out):
+            fp = (level, len(inputs), h.size1_out(0), h.n_instructions(), h.sz_w())
+            if fp in known:
+                k, const_k = known[fp]
+                return k, [h.instruction_constant(j) for j in const_k], False, None
+            found = real(structures, level, h, inputs, out)
+            if not found[2]:
+                const_k = [j for j in range(h.n_instructions())
+                           if h.instruction_id(j) == self.grouping.ca.OP_CONST]
+                known[fp] = (found[0], const_k)
+            return found
+
+        cls.key = key
+
+    def __exit__(self, *exc):
+        self.grouping._Structures.key = self.real
+
+
+def unprinted_case(case, repeats):
+    """The pass of this tree and its estimate without the prints (:class:`_Unprinted`),
+    alternating; whether the estimate made the same DAE (here, not in general)."""
+    from ltdmodel.compiler import grouping
+    from tests.compiler.test_grouping_pass import grouped_digest
+
+    at = load()
+    _, kw = passes(case)
+    cpu = {"tree": [], "unprinted": []}
+    made = {}
+    for rep in range(repeats):
+        for code in (("tree", "unprinted") if rep % 2 == 0 else ("unprinted", "tree")):
+            c0 = time.process_time()
+            if code == "tree":
+                g = grouping.group_by_type(**kw)
+            else:
+                with _Unprinted(grouping):
+                    g = grouping.group_by_type(**kw)
+            cpu[code].append(time.process_time() - c0)
+            made.setdefault(code, grouped_digest(g))
+            del g
+    return {"load_start": at, "load_end": load(), "cpu": cpu,
+            "cpu_min": {k: min(v) for k, v in cpu.items()},
+            "same_dae": made["tree"] == made["unprinted"]}
+
+
 def c_child(merge):
     """In this process: the 848 case's cold C phase (the cache: LTDMODEL_CACHE, empty)."""
     from ltdmodel.codegen import library
@@ -166,6 +229,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--c-phase", action="store_true")
     ap.add_argument("--c-rounds", type=int, default=2)
+    ap.add_argument("--unprinted", action="store_true",
+                    help="also estimate the pass with no print per unit (not exact)")
     ap.add_argument("--child-c", choices=("merge", "no-merge"))
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
@@ -194,6 +259,16 @@ def main(argv=None):
                f"at the start, {r['load_end']} at the end; {r['repeats']} runs of each)"]
         lines += row
         print("\n".join(row), flush=True)
+    if args.unprinted:
+        for case in args.cases:
+            r = results["cases"][case]["unprinted"] = unprinted_case(case, args.repeats)
+            row = [f"{case} estimate (not exact): this tree {r['cpu_min']['tree']:.3f} s CPU, "
+                   f"without a print per unit {r['cpu_min']['unprinted']:.3f} s "
+                   f"({r['cpu_min']['unprinted'] / r['cpu_min']['tree']:.2f}); the same DAE "
+                   f"here: {'yes' if r['same_dae'] else 'no'} (load {r['load_start']} at the "
+                   f"start, {r['load_end']} at the end)"]
+            lines += row
+            print("\n".join(row), flush=True)
     if args.c_phase:
         rows = results["c_phase"] = c_phase(args.c_rounds)
         best = {m: min((r for r in rows if r["merge"] == m), key=lambda r: r["wall_s"])
