@@ -66,11 +66,11 @@ LAYOUT = 14
 #: the optimisation level of each kind of C file of the fused program (its kernels'
 #: residual and Jacobian files, its dispatch file), replacing GROUPED_FLAGS' -O; part of
 #: the cache key.  No level or flag here changes a value (no -ffast-math, no contraction;
-#: -O1 vectorises the omp simd loops as -O2 does).  The residual kernels at -O1: the
-#: same daeF time; the Jacobian kernels at -O2 without gcc's global CSE and with one
-#: register-allocation region (about a quarter less of gcc's time on their long
-#: straight-line loops): the same jacF time; at -O1 they, or the dispatch file (the chain
-#: program's loop), made jacF slower (benchmarks/bench_build_cold.py --runtime, its results file)
+#: -O1 vectorises the omp simd loops as -O2 does).  The kernels at -O1: the same daeF time,
+#: jacF about 1 % slower against -O2 without gcc's global CSE, for a tenth to a fifth less
+#: of gcc's time on the Jacobian kernels (benchmarks/results/bench_vector_kernels.json); the
+#: dispatch file (the chain program's loop) at -O1 made jacF slower
+#: (benchmarks/bench_build_cold.py --runtime, its results file)
 FUSED_LEVELS = (("res", "-O1"), ("jac", "-O1"), ("dispatch", "-O2"))
 #: the folder of the compiled kernels (object files by their C and flags), beside the
 #: libraries

@@ -1,18 +1,28 @@
-"""A fused program's kernel written with explicit AVX2 vectors: four lanes per statement.
+"""A fused program's residual kernel written with explicit AVX2 vectors.
 
 :mod:`ltdmodel.codegen.kernels` writes a kernel as a scalar loop under ``#pragma omp
 simd`` and gcc's loop vectoriser turns it into AVX2 code calling libmvec.  The vectoriser
-is most of gcc's time on the residual kernels (about 0.44 s of CPU for the 212-vehicle
-train's wagon gear at -O1, against 0.15 s for the same statements written on vectors:
-benchmarks/results/bench_vector_kernels.json).  Here the same instruction list is
-written on GCC's vector type of four doubles: each SX work variable a vector of four
-lanes, each operation the vector operation, each maths function the libmvec variant the
-vectoriser calls (``_ZGVdN4v_exp``, ...).  The values are the same bit for bit: the
-arithmetic is IEEE lane by lane in the same order, comparisons give 1.0 or +0.0, the
-selects (fmin, fmax, sign, if_else_zero) pick the same operand, and the maths functions
-are the same functions on the same lanes.  Written only where that holds: with AVX2 and
-every maths function of the kernel in this machine's libmvec (``vector_flags``), else
-:class:`ltdmodel.codegen.kernels.Unsupported` and the loop form is used.
+was most of gcc's time on the residual kernels (benchmarks/results/bench_vector_kernels.json:
+their gcc CPU time in either form).  Here the same instruction list is written on GCC's
+vector type of four doubles, each statement twice: lanes ``c`` to ``c + 3`` and ``c + 4``
+to ``c + 7``, two independent chains as the vectoriser's code has (with one, daeF was a
+quarter slower: the long latencies of division, square root and libmvec's calls were not
+overlapped).  Each SX work variable is a vector, each operation the vector operation,
+each maths function the libmvec variant the vectoriser calls (``_ZGVdN4v_exp``, ...).
+The values are the loop form's bit for bit: the arithmetic is IEEE lane by lane in the
+same order, comparisons give 1.0 or +0.0, the selects (fmin, fmax, sign, if_else_zero)
+pick the same operand, the maths functions are the same functions on the same lanes
+(tests/codegen/test_vector_kernels.py, special values included).  Lanes past a block's
+count are computed from its index table's padding (copies of the group's last instance)
+and not stored.
+
+Written only where that holds: with AVX2 and every maths function of the kernel in this
+machine's libmvec (``vector_flags``), and not where gcc rewrites the loop form so that it
+computes otherwise (a maths call with a constant operand: ``pow(x, 2.0)`` becomes ``x*x``;
+sin and cos of one value: one scalar ``sincos``, which leaves the whole loop scalar); there
+:class:`ltdmodel.codegen.kernels.Unsupported` keeps the loop form.  Only the residual's
+kernels (read from W through the index table); the Jacobian's read a block buffer filled
+for the block's count only, and gcc compiles their loop form as fast as their vector form.
 """
 
 import re
