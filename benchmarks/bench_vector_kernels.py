@@ -29,9 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_fused import timed_call  # noqa: E402
-from reporting import replace_block, write_results  # noqa: E402
+from benchmarks.reporting import replace_block, write_results
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results" / "bench_vector_kernels"
@@ -83,6 +81,7 @@ def one_case(case, rounds=5):
     from ltdmodel.studies.rigs import build_train
 
     import ltdmodel as ltd
+    from benchmarks.bench_fused import timed_call
     from ltdmodel.codegen import kernels, library, vector_kernels
 
     model = ltd.compile(build_train(CASES[case], None, locomotives=2))

@@ -29,7 +29,6 @@ from ltdmodel.compiler.connect import connect_flanges
 from ltdmodel.compiler.definitions import find_definitions
 from ltdmodel.compiler.flatten import check_names, flatten
 from ltdmodel.compiler.structure import check_structure
-from ltdmodel.config import codegen_enabled
 from ltdmodel.errors import ModelError
 from ltdmodel.modelling.collection import built_without_collection
 from ltdmodel.modelling.component import Component
@@ -87,10 +86,6 @@ def compile(system):  # noqa: A001 - the natural name; ltdmodel.compiler is the 
     :class:`~ltdmodel.compiler.model.Model`."""
     if not isinstance(system, Component):
         raise ModelError(f"compile() takes a Component, got {system!r}")
-    if codegen_enabled():  # a cold cache: the compiler's probe beside the passes
-        from ltdmodel.codegen.kernels import prefetch_vector_flags
-
-        prefetch_vector_flags()
     c = Compilation(system)
     for _, run in PASSES:
         run(c)

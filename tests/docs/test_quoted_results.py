@@ -137,6 +137,18 @@ def test_the_cold_build_block_is_that_of_bench_build_cold_json():
     assert block.strip() == bench.render(results).strip()
 
 
+def test_the_vector_kernels_block_is_that_of_bench_vector_kernels_json():
+    """docs/architecture.md's residual kernels on vectors ("The cold build, continued") is
+    generated from the committed run (benchmarks/bench_vector_kernels.py --write-docs)."""
+    import benchmarks.bench_vector_kernels as bench
+
+    results = json.loads(bench.OUT.with_suffix(".json").read_text())
+    doc = bench.DOC.read_text()
+    block = doc[doc.index(bench.BEGIN) + len(bench.BEGIN):doc.index(bench.END)]
+    assert block.strip() == bench.render(results).strip()
+    assert all(r["identical_states"] for r in results.values())
+
+
 def test_the_figures_costs_quoted_are_those_of_bench_outputs_figures_json():
     """The post-processing with and without the figures quoted in docs/architecture.md
     ("The figures' cost") are the committed run's."""
