@@ -41,6 +41,8 @@ CASES = {"212-wedge": ("wedge", None, 2), "212-lookup": ("lookup", None, 2),
 #: the targets of issue 23 (s): (vehicles, cache) -> build
 TARGETS = {("212", "warm"): 0.5, ("212", "cold"): 2.0, ("848", "warm"): 2.0,
            ("848", "cold"): 6.0}
+#: the compile passes among PHASES
+PASSES = ("flatten", "connect", "aliases", "definitions", "structure", "assemble")
 PHASES = ("ahead", "train", "flatten", "connect", "aliases", "definitions", "structure", "assemble",
           "grouping", "key", "C", "model cache", "integrator")
 
@@ -231,7 +233,26 @@ def render(results):
                   f"{r['integration_s']:.1f} s, {r['steps']:,} steps, peak memory of the "
                   f"process {r['peak_MB']:.0f} MB, distance {r['distance_m']} m, peak "
                   f"{r['peak_kN']} kN (load {r['load'].split()[0]} at its start)."]
-    return "\n".join(lines)
+    return "\n".join(lines + [""] + target_lines(results))
+
+
+def target_lines(results):
+    """The issue's build targets against the run: one line each."""
+    out = []
+    for case, runs in results.items():
+        if case.endswith("integration"):
+            continue
+        size = case.split("-")[0]
+        for cache in ("warm", "cold"):
+            r, target = runs[f"templates {cache}"], TARGETS[size, cache]
+            train = r["phases"]["train"]
+            out.append(f"* {case} {cache}: {r['total']:.2f} s against {target} s: "
+                       f"{'met' if r['total'] <= target else 'NOT met'} (train "
+                       f"{train:.2f} s, the rest {r['total'] - train:.2f} s)")
+        r, target = runs["model cache warm"], TARGETS[size, "warm"]
+        out.append(f"* {case} warm through the model cache: {r['total']:.2f} s against "
+                   f"{target} s: {'met' if r['total'] <= target else 'NOT met'}")
+    return out
 
 
 def write_docs(path):
@@ -291,18 +312,7 @@ def main(argv=None):
             results[case] = runs
     lines += ["", "targets (issue 23): build <= 0.5 s warm / 2 s cold at 212 vehicles (both "
               "gears), <= 2 s warm / 6 s cold at 848"]
-    for case, runs in results.items():
-        size = case.split("-")[0]
-        for cache in ("warm", "cold"):
-            r, target = runs[f"templates {cache}"], TARGETS[size, cache]
-            train = r["phases"]["train"]
-            lines.append(f"  {case} {cache}: {r['total']:.2f} s against {target} s: "
-                         f"{'met' if r['total'] <= target else 'NOT met'} (train "
-                         f"{train:.2f} s, the rest {r['total'] - train:.2f} s)")
-        r, target = runs["model cache warm"], TARGETS[size, "warm"]
-        lines.append(f"  {case} warm through the model cache: {r['total']:.2f} s against "
-                     f"{target} s: {'met' if r['total'] <= target else 'NOT met'} (+ "
-                     f"{r['deferred_s']:.2f} s at the first outputs)")
+    lines += ["  " + t[2:] for t in target_lines(results)]
     if args.integrate_848:
         with tempfile.TemporaryDirectory() as cache:
             at = load()

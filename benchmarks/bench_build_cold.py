@@ -316,7 +316,7 @@ def render(results):
         ph = cold["phases"]
         out.append(
             f"* {case} cold: Python {python_s(cold):.2f} s (train {ph['train']:.2f}, passes "
-            f"{sum(ph[p] for p in bench_build.PHASES[1:7]):.2f}, grouping "
+            f"{sum(ph[p] for p in bench_build.PASSES):.2f}, grouping "
             f"{ph['grouping']:.2f}, key {ph['key']:.2f}, integrator {ph['integrator']:.2f}) "
             f"and C {ph['C']:.2f} s, whose gcc runs took {gcc_cpu(cold):.2f} s of CPU: on "
             f"two idle cores at least {gcc_cpu(cold) / 2:.2f} s. The {new['vehicles']}-vehicle "

@@ -151,6 +151,16 @@ def render(results):
             f"{r['runs']['before']['cpu_s']:.2f} | {r['runs']['now']['cpu_s']:.2f} | "
             f"{'identical' if r['identical_states'] else 'DIFFERENT'} | "
             f"{r['load_start'].split()[0]} |")
+    lines.append("")
+    for case, r in results.items():
+        res, jac = r["res_cpu_s"], r["jac_cpu_s"]
+        lines.append(
+            f"* {case}: the residual kernels on vectors take "
+            f"{sum(res['vector'].values()) / sum(res['loop'].values()):.2f} of the loop "
+            f"form's gcc time, the Jacobian kernels at -O1 "
+            f"{sum(jac['-O1'].values()) / sum(jac[JAC_BEFORE].values()):.2f} of theirs; "
+            f"daeF x{r['daeF_us']['now'] / r['daeF_us']['before']:.2f}, jacF "
+            f"x{r['jacF_us']['now'] / r['jacF_us']['before']:.2f}.")
     return "\n".join(lines)
 
 
