@@ -60,6 +60,11 @@ def start(model, compiler="gcc", directory=None):
 
     if not library.compiler_available(compiler):
         return 0
+    # the probe known, or running on its own thread (whose C is written): the thread below
+    # then only waits for it, never calls CasADi
+    kernels.prefetch_vector_flags(compiler)
+    if not kernels.probe_running(compiler):
+        kernels.vector_flags(compiler)
     vec = kernels.likely_vector_flags(compiler)
     fp = fused.program(model, library._program(model), "ltdahead",
                        maths=vector_kernels.available(vec[0]))

@@ -337,6 +337,12 @@ def _probed(compiler, record, sources):
     return chosen
 
 
+def probe_running(compiler="gcc"):
+    """Whether :func:`prefetch_vector_flags`' probe of ``compiler`` is running."""
+    thread = _PREFETCH.get(compiler)
+    return thread is not None and thread.is_alive()
+
+
 def likely_vector_flags(compiler="gcc"):
     """:func:`vector_flags` if known (probed, or its record on disk), else what the probe
     chooses on a machine that has all it tries first (its first candidate), without
