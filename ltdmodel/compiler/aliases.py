@@ -89,14 +89,33 @@ def variables(flat):
 @dataclass
 class Aliases:
     """What the pass found: eliminated index -> (representative, sign), the substitution
-    (``alias_from`` -> ``alias_to``) and the remaining equations, aliases substituted."""
+    (``alias_from`` -> ``alias_to``), every variable with it applied (``known``, a column
+    over ``var.vector``), the remaining equations, aliases substituted, and ``flat``: the
+    flat residuals and outputs as one Function of the variables (see :func:`flat_function`),
+    or None."""
 
     alias_of: dict
     alias_from: ca.SX
     alias_to: ca.SX
+    known: ca.SX
     rows: list  # remaining residuals (SX scalars), aliases substituted
     labels: list
     owners: list
+    flat: ca.Function = None
+
+
+def flat_function(V, rows, outputs):
+    """``[V] -> [rows, outputs]`` (free symbols allowed: the parameters, time), or None if
+    ``V`` is not an input CasADi takes (a symbol twice).  Its graph is sorted once for two
+    substitutions of the variables: the aliases' into the rows (this pass) and the
+    resolved variables' into the outputs (assemble), which share almost every node (at 848
+    vehicles 887,045 instructions for the rows, 908,268 with the outputs).  A call of it
+    is what ``casadi.substitute`` does after sorting (each node replayed on its operands'
+    new values, an unchanged one kept): the same nodes as a substitute of either alone."""
+    try:
+        return ca.Function("flat", [V], [rows, outputs], {"allow_free": True, "max_io": 0})
+    except RuntimeError:
+        return None
 
 
 def eliminate_aliases(flat, var):
@@ -154,8 +173,14 @@ def eliminate_aliases(flat, var):
             subs_sign.append(sign)
     alias_from = ca.vertcat(*subs_from) if subs_from else ca.SX(0, 1)
     alias_to = (ca.vertcat(*subs_rep) * ca.DM(subs_sign)) if subs_from else ca.SX(0, 1)
+    V = var.vector
+    known = ca.substitute(V, alias_from, alias_to) if subs_from else V
     R = ca.vertcat(*[r for r, _, _ in rest]) if rest else ca.SX(0, 1)
+    out = ca.vertcat(*[e for _, e, _, _ in flat.outputs]) if flat.outputs else ca.SX(0, 1)
+    f = flat_function(V, R, out)
     if subs_from:
-        R = ca.substitute(R, alias_from, alias_to)
-    return Aliases(alias_of, alias_from, alias_to, ca.vertsplit(R) if R.numel() else [],
-                   [lab for _, lab, _ in rest], [own for _, _, own in rest])
+        R = (f.call([known], True, False)[0] if f is not None
+             else ca.substitute(R, alias_from, alias_to))
+    return Aliases(alias_of, alias_from, alias_to, known,
+                   ca.vertsplit(R) if R.numel() else [],
+                   [lab for _, lab, _ in rest], [own for _, _, own in rest], f)

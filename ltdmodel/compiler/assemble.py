@@ -82,7 +82,7 @@ def assemble(flat, var, al, dfn, st):
     allnames = var.names
     resolved = dfn.resolved
     V = var.vector
-    RES = ca.substitute(V, al.alias_from, al.alias_to)  # aliases -> +-representative
+    RES = al.known  # aliases -> +-representative
     if resolved:
         RES = ca.substitute(RES, dfn.Z, dfn.E)
     x = V[:nS]
@@ -98,8 +98,14 @@ def assemble(flat, var, al, dfn, st):
             raise ModelError(f"duplicate name '{n}' (an output)")
         obs_names.append(n)
     # outputs may refer to any variable: express them in x, z, p, t only
-    out_expr = ca.vertcat(*[e for _, e, _, _ in outputs]) if outputs else ca.SX(0, 1)
-    O = ca.vertcat(RES[:nS + nA], ode, ca.substitute(out_expr, V, RES))
+    # one call of the flat Function, whose graph the aliases pass sorted (the same nodes
+    # as a substitute of the outputs: ltdmodel.compiler.aliases.flat_function)
+    if al.flat is not None:
+        out = al.flat.call([RES], True, False)[1]
+    else:
+        out = ca.substitute(ca.vertcat(*[e for _, e, _, _ in outputs]) if outputs
+                            else ca.SX(0, 1), V, RES)
+    O = ca.vertcat(RES[:nS + nA], ode, out)
     psyms = ca.vertcat(*[q.symbol for _, q in params]) if params else ca.SX(0, 1)
     declared = _declared(root, x, ca.vertcat(z, psyms, time), (ode, G), O)
     info = {}
