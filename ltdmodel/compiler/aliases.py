@@ -168,12 +168,13 @@ def eliminate_aliases(flat, var):
             _, si = uf.find(i)
             sign = si * srep  # i = si*root, rep = srep*root => i = si*srep*rep
             alias_of[i] = (rep, sign)
-            subs_from.append(var.syms[i])
-            subs_rep.append(var.syms[rep])
+            subs_from.append(i)
+            subs_rep.append(rep)
             subs_sign.append(sign)
-    alias_from = ca.vertcat(*subs_from) if subs_from else ca.SX(0, 1)
-    alias_to = (ca.vertcat(*subs_rep) * ca.DM(subs_sign)) if subs_from else ca.SX(0, 1)
+    # the symbols picked out of the variables' column (not a vertcat of 9,322 SX objects)
     V = var.vector
+    alias_from = V[subs_from] if subs_from else ca.SX(0, 1)
+    alias_to = V[subs_rep] * ca.DM(subs_sign) if subs_from else ca.SX(0, 1)
     known = ca.substitute(V, alias_from, alias_to) if subs_from else V
     R = ca.vertcat(*[r for r, _, _ in rest]) if rest else ca.SX(0, 1)
     out = ca.vertcat(*[e for _, e, _, _ in flat.outputs]) if flat.outputs else ca.SX(0, 1)

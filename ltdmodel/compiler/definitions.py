@@ -157,19 +157,23 @@ def find_definitions(var, al):
     # substitution of those (already resolved) resolves its depth, each expression replayed
     # once (casadi.substitute_inplace would be one sweep but crashes on call nodes, box
     # tables); every definition is then one node wherever it is read
+    # (Z picked out of the variables' column and E grown a depth's column at a time: a
+    # vertcat of thousands of SX objects costs about 2 us each)
     resolved = {}
     if defs:
         depth = chain_depths(deps)
-        Z, E = [], []
-        for d in range(max(depth.values()) + 1):
-            keys = [i for i in defs if depth[i] == d]
-            exprs = ca.vertcat(*[defs[i][0] for i in keys])
+        keys = [[] for _ in range(max(depth.values()) + 1)]
+        for i in defs:
+            keys[depth[i]].append(i)
+        Z, E = [], ca.SX(0, 1)
+        for d, ks in enumerate(keys):
+            col = ca.vertcat(*[defs[i][0] for i in ks])
             if d:
-                exprs = ca.substitute(exprs, ca.vertcat(*Z), ca.vertcat(*E))
-            resolved.update(zip(keys, ca.vertsplit(exprs)))
-            Z += [var.syms[i] for i in keys]
-            E += [resolved[i] for i in keys]
-        Z, E = ca.vertcat(*Z), ca.vertcat(*E)
+                col = ca.substitute(col, var.vector[Z], E)
+            resolved.update(zip(ks, ca.vertsplit(col)))
+            Z += ks
+            E = ca.vertcat(E, col)
+        Z = var.vector[Z]
 
     keep = [k for k in range(len(Rs)) if k not in used]
     G = ca.vertcat(*[Rs[k] for k in keep]) if keep else ca.SX(0, 1)

@@ -34,7 +34,7 @@ def check_structure(var, al, dfn):
     G, glabels, keep = dfn.G, dfn.labels, dfn.keep
     allnames, index = var.names, var.index
     unknown = [i for i in range(var.nS, var.n) if i not in al.alias_of and i not in dfn.resolved]
-    U = ca.vertcat(*[var.syms[i] for i in unknown]) if unknown else ca.SX(0, 1)
+    U = var.vector[unknown] if unknown else ca.SX(0, 1)
     nG, nU = G.numel(), len(unknown)
     J = ca.jacobian(G, U).sparsity() if (nG and nU) else None
     rows, cols = J.get_triplet() if J is not None else ([], [])
