@@ -9,7 +9,10 @@ The equations are owned by the component whose connect() made the set (an unconn
 flange's by the flange's component).
 """
 
+import casadi as ca
+
 from ltdmodel.errors import ModelError
+from ltdmodel.modelling.component import LazyText
 
 
 def connect_flanges(flat):
@@ -37,26 +40,56 @@ def connect_flanges(flat):
             if id(fl) not in flange_sets:
                 flange_sets[id(fl)] = len(sets)
                 sets.append([fl])
-    for k, group in enumerate(sets):
-        if not group:
-            continue
+    # the residuals first, each operation done once over all the sets (a column minus a
+    # column is the same scalar nodes as the scalars' minus, which costs ~25 us from
+    # Python), then appended in the sets' order; labels are written when first shown
+    sets = [(k, group) for k, group in enumerate(sets) if group]
+    for _, group in sets:
         type(group[0]).check_set(group)
-        names = ", ".join(f.path for f in group)
+        first = group[0]
+        if len(group) == 1 and getattr(first, "required", False):  # an end left free
+            raise ModelError(f"{first.kind} '{first.path}' is not connected: "
+                             f"{first.owner._where()} needs both ends connected")
+    pairs = [(a, b) for _, group in sets for a, b in zip(group[:-1], group[1:])]
+    diffs = iter(_columns([a.across_variable() for a, _ in pairs],
+                          [b.across_variable() for _, b in pairs], ca.minus))
+    sums = iter(_sums([[f.through_variable() for f in group] for _, group in sets
+                       if len(group) > 1]))
+    for k, group in sets:
         first = group[0]
         if len(group) == 1:
-            if getattr(first, "required", False):  # a compliant element's end left free
-                raise ModelError(f"{first.kind} '{first.path}' is not connected: "
-                                 f"{first.owner._where()} needs both ends connected")
             own = flat.owner(first.owner)
-            flat.eqs.append((first.through_variable(), f"unconnected {first.kind} "
-                             f"{first.path}: {first.through} == 0", own))
+            flat.eqs.append((first.through_variable(), LazyText(
+                lambda f=first: f"unconnected {f.kind} {f.path}: {f.through} == 0"), own))
             continue
         own = set_owner[k]
         for a, b in zip(group[:-1], group[1:]):
-            flat.eqs.append((a.across_variable() - b.across_variable(),
-                             f"connect({names}): {a.path}.{a.across} == {b.path}.{b.across}",
-                             own))
-        total = first.through_variable()
-        for f in group[1:]:
-            total = total + f.through_variable()
-        flat.eqs.append((total, f"connect({names}): sum of {first.flows} == 0", own))
+            flat.eqs.append((next(diffs), LazyText(
+                lambda g=group, a=a, b=b: f"connect({_names(g)}): {a.path}.{a.across} == "
+                                          f"{b.path}.{b.across}"), own))
+        flat.eqs.append((next(sums), LazyText(
+            lambda g=group: f"connect({_names(g)}): sum of {g[0].flows} == 0"), own))
+
+
+def _names(group):
+    return ", ".join(f.path for f in group)
+
+
+def _columns(xs, ys, op):
+    """``[op(x, y) for x, y in zip(xs, ys)]`` (SX scalars) as one operation on two columns,
+    elementwise the same nodes."""
+    if not xs:
+        return []
+    return ca.vertsplit(op(ca.vertcat(*xs), ca.vertcat(*ys)))
+
+
+def _sums(terms):
+    """Each list of ``terms`` summed left to right (``((t0 + t1) + t2) + ...``, the same
+    nodes as Python's sum from the first), one column addition per position."""
+    totals = [t[0] for t in terms]
+    for n in range(1, max(map(len, terms), default=1)):
+        at = [k for k, t in enumerate(terms) if len(t) > n]
+        for k, v in zip(at, _columns([totals[k] for k in at], [terms[k][n] for k in at],
+                                     ca.plus)):
+            totals[k] = v
+    return totals
