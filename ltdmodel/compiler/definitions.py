@@ -143,9 +143,11 @@ def find_definitions(var, al):
         for d in ds:
             users[d].append(i)
     remaining = {i: len(ds) for i, ds in deps.items()}
+    depth = {}  # each ordered definition's longest chain of reads (chain_depths), in order
     while ready:
         i = ready.pop()
         order.append(i)
+        depth[i] = 1 + max((depth[j] for j in deps[i]), default=-1)
         for u in users[i]:
             remaining[u] -= 1
             if remaining[u] == 0:
@@ -161,7 +163,6 @@ def find_definitions(var, al):
     # vertcat of thousands of SX objects costs about 2 us each)
     resolved = {}
     if defs:
-        depth = chain_depths(deps)
         keys = [[] for _ in range(max(depth.values()) + 1)]
         for i in defs:
             keys[depth[i]].append(i)
