@@ -1,10 +1,16 @@
-"""The compile passes of a cold build by phase (issue 23): aliases, definitions, structure,
-assemble and the grouping pass (with flatten and connect for reference), in the tree of a
-commit (read from git: the base) and in this tree, alternating, each build in a fresh
-process.
+"""The compile passes of a cold build by phase (issue 23): flatten, connect, aliases,
+definitions, structure, assemble and the grouping pass, in the tree of a commit (read from
+git: the base) and in this tree, alternating, each build in a fresh process.
 
     PYTHONPATH=. python benchmarks/bench_passes.py --against REV [--cases 212-wedge
-        212-lookup 848-wedge] [--rounds 2] [--out benchmarks/results/bench_passes]
+        212-lookup 848-wedge] [--rounds 2] [--collector paused running]
+        [--out benchmarks/results/bench_passes]
+
+``--collector``: "paused" runs the passes as compile() and ``ltd run`` do, with Python's
+cyclic garbage collector paused (ltdmodel.modelling.collection); "running" as a caller
+running the passes one by one does (bench_build.py's phases), the collector then
+collecting during them what the train's construction allocated while it was paused (its
+time is reported).  Both by default; the paused rows are what a build costs.
 
 Each process builds the train (bench_build.py's cases), then times every pass (CPU time
 of the process and wall time) and hashes what they made: the flat residual's and the
@@ -40,6 +46,9 @@ PHASES = ("flatten", "connect", "aliases", "definitions", "structure", "assemble
           "grouping")
 #: the passes this work is about (issue 23: 1.08 s at 212, 4.78 s at 848 before)
 OURS = ("aliases", "definitions", "structure", "assemble", "grouping")
+#: compile()'s passes (ltdmodel.compiler.PASSES: all but the grouping pass)
+COMPILE = PHASES[:-1]
+COLLECTORS = ("paused", "running")
 
 
 def load():
@@ -50,12 +59,16 @@ def _digest(text):
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def one(case):
-    """In this process (the tree on PYTHONPATH): the passes of ``case`` timed, and the
-    digests of what they made."""
+def one(case, collector="running"):
+    """In this process (the tree on PYTHONPATH): the passes of ``case`` timed (the
+    collector ``collector``: paused as compile() pauses it, or running), and the digests
+    of what they made."""
+    from contextlib import nullcontext
+
     from ltdmodel.studies.rigs import build_train
 
     from ltdmodel.compiler import PASSES, Compilation
+    from ltdmodel.modelling.collection import collection_paused
 
     gear, wagons, locos = CASES[case]
     c = Compilation(build_train(gear, wagons, locomotives=locos))
@@ -78,10 +91,11 @@ def one(case):
         cpu[name], wall[name] = time.process_time() - t0, time.perf_counter() - w0
         collected[name] = {"s": spent[0], "full": full[0]}
 
-    for name, run in PASSES:
-        clock(name, lambda run=run: run(c))
-    m = c.model
-    clock("grouping", lambda: m.grouped)
+    with collection_paused() if collector == "paused" else nullcontext():
+        for name, run in PASSES:
+            clock(name, lambda run=run: run(c))
+        m = c.model
+        clock("grouping", lambda: m.grouped)
     g = m.grouped
     grouped = _digest(repr((
         [(x.name, x.template.serialize(), x.owners, x.gather.tolist(), x.base, x.level)
@@ -122,7 +136,9 @@ def table(results):
 def row(r):
     cells = " ".join(f"{r['cpu'].get(p, float('nan')):6.3f}" for p in PHASES)
     ours = sum(r["cpu"][p] for p in OURS)
-    return (f"{r['round']:2d} {r['tree']:9s} {r['case']:10s} {ours:6.3f} | {cells} | "
+    passes = sum(r["cpu"][p] for p in COMPILE)
+    return (f"{r['round']:2d} {r['tree']:9s} {r['case']:10s} {r.get('collector', ''):7s} "
+            f"{passes:6.3f} {ours:6.3f} | {cells} | "
             f"{r['grouped']} {r['values']} {r['residual']}  load {r['load']}")
 
 
@@ -131,73 +147,86 @@ def main(argv=None):
     ap.add_argument("--against", metavar="REV", help="the base commit")
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=tuple(CASES))
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--collector", nargs="+", default=list(COLLECTORS), choices=COLLECTORS)
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--one", metavar="CASE", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
-        print(json.dumps(one(args.one)))
+        print(json.dumps(one(args.one, args.collector[0])))
         return
     if not args.against:
         ap.error("--against REV is needed (the base the passes are compared with)")
+    # imported here, not at the top: the children run this file with another tree on
+    # PYTHONPATH, which need not have it
+    from benchmarks.reporting import base_tree, write_results
+
     lines = [f"bench_passes: the compile passes by phase, CPU s of a fresh process each, "
              f"{args.against} (base) and this tree alternating "
              f"({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load {load()} at the "
-             f"start; 2 shared cores)", "",
-             f"{'':2s} {'tree':9s} {'case':10s} {'ours':>6s} | "
+             f"start; 2 shared cores); 'compile' = {' + '.join(COMPILE)}, 'ours' = "
+             f"{' + '.join(OURS)}", "",
+             f"{'':2s} {'tree':9s} {'case':10s} {'gc':7s} {'compil':>6s} {'ours':>6s} | "
              + " ".join(f"{p[:6]:>6s}" for p in PHASES)
              + " | digests: grouped DAE, flat values, flat residual", ]
     print("\n".join(lines), flush=True)
     rows = []
-    with tempfile.TemporaryDirectory() as tree:
-        subprocess.run(f"git -C {ROOT} archive {args.against} | tar -x -C {tree}",
-                       shell=True, check=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = base_tree(args.against, tmp)
         for k in range(args.rounds):
             for case in args.cases:
-                for label, root in (("base", Path(tree)), ("this tree", ROOT)):
-                    with tempfile.TemporaryDirectory() as cache:
-                        env = dict(os.environ, LTDMODEL_CACHE=cache, PYTHONPATH=str(root))
-                        at = load()
-                        out = subprocess.run([sys.executable, __file__, "--one", case],
-                                             env=env, cwd=root, capture_output=True,
-                                             text=True, check=True)
-                    r = json.loads(out.stdout.strip().splitlines()[-1])
-                    r.update({"round": k, "tree": label, "case": case, "load": at})
-                    rows.append(r)
-                    lines.append(row(r))
-                    print(lines[-1], flush=True)
+                for collector in args.collector:
+                    for label, root in (("base", tree), ("this tree", ROOT)):
+                        with tempfile.TemporaryDirectory() as cache:
+                            env = dict(os.environ, LTDMODEL_CACHE=cache,
+                                       PYTHONPATH=str(root))
+                            at = load()
+                            out = subprocess.run(
+                                [sys.executable, __file__, "--one", case, "--collector",
+                                 collector], env=env, cwd=root, capture_output=True,
+                                text=True, check=True)
+                        r = json.loads(out.stdout.strip().splitlines()[-1])
+                        r.update({"round": k, "tree": label, "case": case, "load": at,
+                                  "collector": collector})
+                        rows.append(r)
+                        lines.append(row(r))
+                        print(lines[-1], flush=True)
     lines += ["", "least CPU time over the rounds (s), base -> this tree:"]
     summary = {}
     for case in args.cases:
-        best = {label: {p: min(r["cpu"][p] for r in rows
-                               if r["case"] == case and r["tree"] == label)
-                        for p in PHASES} for label in ("base", "this tree")}
-        mine = [r for r in rows if r["case"] == case]
-        same = {q: len({r[q] for r in mine}) == 1
-                for q in ("grouped", "values", "residual", "observables")}
-        summary[case] = {"base": best["base"], "this tree": best["this tree"],
-                         "same grouped": same["grouped"], "same values": same["values"],
-                         "same serialisations": same["residual"] and same["observables"]}
-        b, t = (sum(best[x][p] for p in OURS) for x in ("base", "this tree"))
-        lines.append(f"  {case}: the passes {' + '.join(OURS)} {b:.2f} -> {t:.2f} s "
-                     f"(x{t / b:.2f}); " + ", ".join(
-                         f"{p} {best['base'][p]:.2f} -> {best['this tree'][p]:.2f}"
-                         for p in PHASES) + "; the grouped DAE "
-                     + ("the same" if same["grouped"] else "NOT the same") + ", the flat "
-                     "residual's and observables' values " + ("the same" if same["values"]
-                                                               else "NOT the same")
-                     + ", their serialisations " + ("the same" if same["residual"] and
-                                                    same["observables"] else "not"))
-        for label in ("base", "this tree"):
-            spent = [sum(r["gc"][p]["s"] for p in PHASES) for r in mine if r["tree"] == label]
-            full = [sum(r["gc"][p]["full"] for p in PHASES) for r in mine if r["tree"] == label]
-            lines.append(f"    {label}: the garbage collector's collections during the "
-                         f"passes {min(spent):.2f}-{max(spent):.2f} s of wall time, "
-                         f"{min(full)}-{max(full)} of them full (generation 2)")
-    print("\n".join(lines[-3 * len(args.cases) - 1:]), flush=True)
-    # imported here, not at the top: the children run this file with another tree on
-    # PYTHONPATH, which need not have it
-    from benchmarks.reporting import write_results
-
+        for collector in args.collector:
+            mine = [r for r in rows if r["case"] == case and r["collector"] == collector]
+            best = {label: {p: min(r["cpu"][p] for r in mine if r["tree"] == label)
+                            for p in PHASES} for label in ("base", "this tree")}
+            total = {label: min(sum(r["cpu"][p] for p in COMPILE) for r in mine
+                                if r["tree"] == label) for label in ("base", "this tree")}
+            same = {q: len({r[q] for r in mine}) == 1
+                    for q in ("grouped", "values", "residual", "observables")}
+            summary[f"{case}, collector {collector}"] = {
+                "case": case, "collector": collector, "base": best["base"],
+                "this tree": best["this tree"], "compile passes": total,
+                "same grouped": same["grouped"], "same values": same["values"],
+                "same serialisations": same["residual"] and same["observables"]}
+            b, t = total["base"], total["this tree"]
+            lines.append(
+                f"  {case}, collector {collector}: compile()'s passes (the least total of a "
+                f"round) {b:.3f} -> {t:.3f} s ({t - b:+.3f} s, x{t / b:.2f}); "
+                + ", ".join(f"{p} {best['base'][p]:.3f} -> {best['this tree'][p]:.3f}"
+                            for p in PHASES) + "; the grouped DAE "
+                + ("the same" if same["grouped"] else "NOT the same") + ", the flat "
+                "residual's and observables' values " + ("the same" if same["values"]
+                                                          else "NOT the same")
+                + ", their serialisations " + ("the same" if same["residual"] and
+                                               same["observables"] else "NOT the same"))
+            for label in ("base", "this tree"):
+                spent = [sum(r["gc"][p]["s"] for p in PHASES) for r in mine
+                         if r["tree"] == label]
+                full = [sum(r["gc"][p]["full"] for p in PHASES) for r in mine
+                        if r["tree"] == label]
+                lines.append(f"    {label}: the garbage collector's collections during the "
+                             f"passes {min(spent):.2f}-{max(spent):.2f} s of wall time, "
+                             f"{min(full)}-{max(full)} of them full (generation 2)")
+    lines.append(f"load at the end {load()}")
+    print("\n".join(lines[-3 * len(summary) - 2:]), flush=True)
     write_results(args.out, lines, {"against": args.against, "rows": rows, "summary": summary})
 
 
