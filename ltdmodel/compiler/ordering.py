@@ -34,22 +34,17 @@ def windowed_minimum_degree(rows, cols, n, window=None):
         if i != j:
             adj[i].add(j)
             adj[j].add(i)
-    done = np.zeros(n, dtype=bool)
-    order, head = [], 0
+    left = list(range(n))  # not yet eliminated, in flatten's order: the window is its head
+    order = []
     for _ in range(n):
-        while done[head]:
-            head += 1
-        candidates, j = [], head
-        while len(candidates) < window and j < n:
-            if not done[j]:
-                candidates.append(j)
-            j += 1
-        v = min(candidates, key=lambda c: len(adj[c]))  # min keeps the first of equals
-        for u in adj[v]:  # v's neighbours become a clique: the fill of eliminating v
-            adj[u] |= adj[v]
-            adj[u].discard(u)
-            adj[u].discard(v)
-        done[v] = True
+        degrees = [len(adj[c]) for c in left[:window]]
+        v = left.pop(degrees.index(min(degrees)))  # the first of equals
+        av = adj[v]
+        for u in av:  # v's neighbours become a clique: the fill of eliminating v
+            au = adj[u]
+            au |= av
+            au.discard(u)
+            au.discard(v)
         order.append(v)
     return np.array(order, dtype=int)
 
