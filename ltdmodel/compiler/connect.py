@@ -59,20 +59,30 @@ def connect_flanges(flat):
         first = group[0]
         if len(group) == 1:
             own = flat.owner(first.owner)
-            flat.eqs.append((first.through_variable(), LazyText(
-                lambda f=first: f"unconnected {f.kind} {f.path}: {f.through} == 0"), own))
+            flat.eqs.append((first.through_variable(),
+                             LazyText(_unconnected, exprs=(first,)), own))
             continue
         own = set_owner[k]
         for a, b in zip(group[:-1], group[1:]):
-            flat.eqs.append((next(diffs), LazyText(
-                lambda g=group, a=a, b=b: f"connect({_names(g)}): {a.path}.{a.across} == "
-                                          f"{b.path}.{b.across}"), own))
-        flat.eqs.append((next(sums), LazyText(
-            lambda g=group: f"connect({_names(g)}): sum of {g[0].flows} == 0"), own))
+            flat.eqs.append((next(diffs), LazyText(_equal, exprs=(group, a, b)), own))
+        flat.eqs.append((next(sums), LazyText(_summed, exprs=(group,)), own))
 
 
+# the labels (module functions: a label is then a LazyText and a tuple, no closure)
 def _names(group):
     return ", ".join(f.path for f in group)
+
+
+def _unconnected(f):
+    return f"unconnected {f.kind} {f.path}: {f.through} == 0"
+
+
+def _equal(group, a, b):
+    return f"connect({_names(group)}): {a.path}.{a.across} == {b.path}.{b.across}"
+
+
+def _summed(group):
+    return f"connect({_names(group)}): sum of {group[0].flows} == 0"
 
 
 def _columns(xs, ys, op):

@@ -76,3 +76,33 @@ def test_definitions_resolved_depth_by_depth_are_the_repeated_substitution(kw):
         x = rng.normal(size=len(free)) * (1 if k % 2 else 100)
         a, b = np.asarray(before(x)).ravel(), np.asarray(after(x)).ravel()
         assert a.tobytes() == b.tobytes()
+
+
+def test_the_connection_equations_and_their_labels():
+    """The connect pass, its residuals made over all the sets at once: each set of three
+    flanges gives ``v_a - v_b``, ``v_b - v_c`` and ``f_a + f_b + f_c`` (summed left to
+    right), an unconnected flange ``f``, each with the label it had when it was written
+    per equation."""
+    from ltdmodel.modelling.translational import Mass, Spring
+
+    sys = ltd.System("sim")
+    m = [sys.add(Mass(f"m{i}", m=1.0)) for i in range(2)]
+    s = [sys.add(Spring(f"s{i}", c=1.0)) for i in range(2)]
+    sys.connect(m[0].flange_b, s[0].flange_a, s[1].flange_a)
+    sys.connect(s[0].flange_b, m[1].flange_a)
+    sys.connect(s[1].flange_b, m[1].flange_b)
+    c = Compilation(sys)
+    PASSES[0][1](c)
+    before = len(c.flat.eqs)
+    PASSES[1][1](c)
+    got = [(str(r), str(label), own) for r, label, own in c.flat.eqs[before:]]
+    three = "sim.m0.flange_b, sim.s0.flange_a, sim.s1.flange_a"
+    assert got[:3] == [
+        ("(m0.flange_b.v-s0.flange_a.v)",
+         f"connect({three}): sim.m0.flange_b.v == sim.s0.flange_a.v", "sim"),
+        ("(s0.flange_a.v-s1.flange_a.v)",
+         f"connect({three}): sim.s0.flange_a.v == sim.s1.flange_a.v", "sim"),
+        ("((m0.flange_b.f+s0.flange_a.f)+s1.flange_a.f)",
+         f"connect({three}): sum of forces == 0", "sim")]
+    assert got[-1] == ("m0.flange_a.f", "unconnected flange sim.m0.flange_a: f == 0", "m0")
+    assert len(got) == 3 + 2 + 2 + 1
