@@ -117,18 +117,23 @@ def one(case, collector="running"):
             "values": values.hexdigest()[:16], "grouped": grouped}
 
 
-def table(results):
+def table(results, passes=OURS, heading="the five passes", digits=2):
     """The markdown table of docs/architecture.md (the passes by phase, least CPU time of
-    the rounds, base and this tree) from the results."""
-    lines = ["| case | tree | " + " | ".join(PHASES) + " | the five passes | grouped DAE, "
-             "flat values |", "|---" * (len(PHASES) + 4) + "|"]
+    the rounds, base and this tree; ``heading``: the sum of the least of each of
+    ``passes``) from the results.  Its last column says whether both trees made the same
+    grouped DAE and flat values (and, for results that have it, serialisations)."""
+    lines = ["| case | tree | " + " | ".join(PHASES) + f" | {heading} | grouped DAE, "
+             "flat values" + (", serialisations" if passes is not OURS else "") + " |",
+             "|---" * (len(PHASES) + 4) + "|"]
     for case, s in results["summary"].items():
         for label in ("base", "this tree"):
             best = s[label]
-            same = ("the same, the same" if s["same grouped"] and s["same values"]
-                    else "NOT the same")
+            kept = [s["same grouped"], s["same values"]] + (
+                [s["same serialisations"]] if passes is not OURS else [])
+            same = ", ".join(["the same"] * len(kept)) if all(kept) else "NOT the same"
             lines.append(f"| {case} | {label} | " + " | ".join(
-                f"{best[p]:.2f}" for p in PHASES) + f" | {sum(best[p] for p in OURS):.2f} | "
+                f"{best[p]:.{digits}f}" for p in PHASES)
+                + f" | {sum(best[p] for p in passes):.{digits}f} | "
                 + (same if label == "this tree" else "") + " |")
     return "\n".join(lines)
 
