@@ -80,15 +80,30 @@ def _two_term_candidates(r, var_of):
     return []
 
 
-def variables_read(exprs, var):
+def expressions_function(exprs, var):
+    """``[var.vector] -> [exprs]`` (free symbols allowed: the parameters, time), or None if
+    the variables are not an input CasADi takes (a symbol twice).  Its graph is sorted once
+    for what the expressions read (:func:`variables_read`) and for the substitution of the
+    definitions of one depth into those of the next (a call: what ``casadi.substitute``
+    does after its own sort, the same nodes)."""
+    try:
+        return ca.Function("candidates", [var.vector], [ca.vertcat(*exprs)],
+                           {"allow_free": True, "max_io": 0})
+    except RuntimeError:
+        return None
+
+
+def variables_read(exprs, var, f=None):
     """The variable indices (of ``var``) that each of the SX scalars ``exprs`` reads, from
     one sweep of the dependency pattern of them all instead of a ``symvar`` (a walk and a
-    list of symbols) per expression.  The pattern is structural, every operation reading
-    all its operands: it holds exactly the variables ``symvar`` finds (a call reads what
-    the called function's own pattern says it reads)."""
+    list of symbols) per expression (``f``: their :func:`expressions_function`, if made).
+    The pattern is structural, every operation reading all its operands: it holds exactly
+    the variables ``symvar`` finds (a call reads what the called function's own pattern
+    says it reads)."""
     if not exprs:
         return []
-    sp = ca.jacobian_sparsity(ca.vertcat(*exprs), var.vector).T  # a column per expression
+    sp = (f.jac_sparsity(0, 0) if f is not None
+          else ca.jacobian_sparsity(ca.vertcat(*exprs), var.vector)).T  # a column each
     colind, row = sp.colind(), sp.row()
     return [set(row[colind[c]:colind[c + 1]]) for c in range(len(exprs))]
 
@@ -122,10 +137,15 @@ def find_definitions(var, al):
     # a row is read as A - B, A + B or +-var first; only if that defines nothing new, as a
     # longer sum solved for one of its lone-variable terms (built only when asked for)
     two = [_two_term_candidates(r, var.of) for r in Rs]
-    read_of = iter(variables_read([e for cs in two for _, e in cs], var))
+    cands = [e for cs in two for _, e in cs]
+    f = expressions_function(cands, var) if cands else None
+    read_of = iter(variables_read(cands, var, f))
+    at = iter(range(len(cands)))
+    pos = {}  # defined index -> the position of its expression among ``cands``
     for k, r in enumerate(Rs):
-        first = [(i, e, next(read_of)) for i, e in two[k]]
-        for i, expr, read in chain(first, ((i, e, None) for i, e in _sum_candidates(r, var.of))):
+        first = [(i, e, next(read_of), next(at)) for i, e in two[k]]
+        for i, expr, read, p in chain(first, ((i, e, None, None)
+                                              for i, e in _sum_candidates(r, var.of))):
             if i is None or i < nS or i in defs or i in al.alias_of:
                 continue
             if read is None:  # one walk of the expression for both questions below
@@ -133,6 +153,8 @@ def find_definitions(var, al):
             if i in read:  # z = expr(z) is no definition
                 continue
             defs[i], reads[i] = (expr, k), read
+            if p is not None:
+                pos[i] = p
             used.add(k)
             break
     # order definitions so each refers only to already-resolved ones; cycles stay implicit
@@ -166,11 +188,19 @@ def find_definitions(var, al):
         keys = [[] for _ in range(max(depth.values()) + 1)]
         for i in defs:
             keys[depth[i]].append(i)
+        # the depth above 0 with the most definitions (at 848 vehicles depth 1, 537,658
+        # instructions of the 853,138 of the candidates) by a call of the candidates'
+        # Function, whose graph is sorted already; the others by a substitute of their own
+        big = max(range(1, len(keys)), key=lambda d: len(keys[d]), default=None)
         Z, E = [], ca.SX(0, 1)
         for d, ks in enumerate(keys):
-            col = ca.vertcat(*[defs[i][0] for i in ks])
-            if d:
-                col = ca.substitute(col, var.vector[Z], E)
+            if d == big and f is not None and all(i in pos for i in ks):
+                known = ca.substitute(var.vector, var.vector[Z], E)
+                col = f.call([known], True, False)[0][[pos[i] for i in ks]]
+            else:
+                col = ca.vertcat(*[defs[i][0] for i in ks])
+                if d:
+                    col = ca.substitute(col, var.vector[Z], E)
             resolved.update(zip(ks, ca.vertsplit(col)))
             Z += ks
             E = ca.vertcat(E, col)
