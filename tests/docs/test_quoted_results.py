@@ -331,6 +331,24 @@ def test_the_passes_again_table_is_that_of_passes7_json():
     assert bench.table(results) in doc
 
 
+def test_the_passes_at_848_table_is_that_of_passes9_json():
+    """docs/architecture.md "The passes at 848 vehicles, work done twice" quotes the
+    committed run of benchmarks/bench_passes.py (three rounds against the commit it names,
+    the collector paused and running), in which both trees built the same grouped DAE, the
+    same flat residual and observables (their serialisations) and the same values."""
+    import benchmarks.bench_passes as bench
+
+    results = json.loads((ROOT / "benchmarks" / "results" / "passes9.json").read_text())
+    assert all(s["same grouped"] and s["same values"] and s["same serialisations"]
+               for s in results["summary"].values())
+    assert {r["round"] for r in results["rows"]} == {0, 1, 2}
+    assert {s["collector"] for s in results["summary"].values()} == {"paused", "running"}
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    assert (f"the least of three rounds, the tree before this work (commit "
+            f"{results['against']}, read from git)") in " ".join(doc.split())
+    assert bench.table(results, bench.COMPILE, "compile()'s passes", 3) in doc
+
+
 def test_the_fused_program_table_is_that_of_bench_fused_json():
     """docs/architecture.md's "The fused program, measured" block is generated from
     benchmarks/results/bench_fused.json (benchmarks/bench_fused.py --write-docs)."""
