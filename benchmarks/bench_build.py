@@ -52,7 +52,16 @@ def load():
 
 
 def one_build(case, templates, warm):
-    """In this process: the build of ``case`` by phase (s) and the process's peak (MB)."""
+    """In this process: the build of ``case`` by phase (s) and the process's peak (MB),
+    with the cyclic collector paused as ``ltd run``'s build has it (record.built; its
+    collections of what the build made come after the build, in the run)."""
+    from ltdmodel.modelling.collection import collection_paused
+
+    with collection_paused():
+        return _one_build(case, templates, warm)
+
+
+def _one_build(case, templates, warm):
     import numpy as np
     from ltdmodel.components.train.spec import TOLERANCES
     from ltdmodel.studies.rigs import build_train, proxy_wagons
