@@ -25,8 +25,6 @@ kernels (read from W through the index table); the Jacobian's read a block buffe
 for the block's count only, and gcc compiles their loop form as fast as their vector form.
 """
 
-import re
-
 import casadi as ca
 
 from ltdmodel.codegen.kernels import VECTOR_MATHS, Unsupported, c_const
@@ -142,20 +140,23 @@ def body(f, n, maths, direct=False):
             version[o[0]] = version.get(o[0], 0) + 1
             if op == ca.OP_CONST:
                 consts.add((o[0], version[o[0]]))
+        # each statement written for the two halves: S the variables' suffix, O the
+        # lanes' offset (replaced below)
         if op == ca.OP_INPUT:
-            at = f"{i[1] * n} + c"
-            lines.append(f"w{o[0]} = ltdv_gather(W, G + {at});" if direct
-                         else f"w{o[0]} = ltdv_load(x + {at});")
+            at = f"{i[1] * n} + c@O"
+            lines.append(f"w{o[0]}@S = ltdv_gather(W, G + {at});" if direct
+                         else f"w{o[0]}@S = ltdv_load(x + {at});")
         elif op == ca.OP_OUTPUT:
-            lines.append(f"ltdv_store(y + {o[1] * n} + c, w{i[0]});")
+            lines.append(f"ltdv_store(y + {o[1] * n} + c@O, w{i[0]}@S);")
         elif op == ca.OP_CONST:
-            lines.append(f"w{o[0]} = ltdv_splat({c_const(f.instruction_constant(k))});")
+            lines.append(f"w{o[0]}@S = ltdv_splat({c_const(f.instruction_constant(k))});")
         elif op in _MATHS:
-            lines.append(f"w{o[0]} = _ZGVdN4v_{_MATHS[op]}(w{i[0]});")
+            lines.append(f"w{o[0]}@S = _ZGVdN4v_{_MATHS[op]}(w{i[0]}@S);")
         elif op in _UNARY:
-            lines.append(f"w{o[0]} = " + _UNARY[op].format(a=f"w{i[0]}") + ";")
+            lines.append(f"w{o[0]}@S = " + _UNARY[op].format(a=f"w{i[0]}@S") + ";")
         elif op in _BINARY:
-            lines.append(f"w{o[0]} = " + _BINARY[op].format(a=f"w{i[0]}", b=f"w{i[1]}") + ";")
+            lines.append(f"w{o[0]}@S = " + _BINARY[op].format(a=f"w{i[0]}@S", b=f"w{i[1]}@S")
+                         + ";")
         else:
             raise Unsupported(f"{f.name()}: SX operation {op} has no vector form here")
         if op != ca.OP_OUTPUT:
@@ -165,8 +166,8 @@ def body(f, n, maths, direct=False):
     # a quarter slower, its long latencies not overlapped)
     pairs = []
     for ln in lines:
-        pairs.append(re.sub(r"\bw(\d+)", r"w\1a", ln))
-        pairs.append(re.sub(r"\bw(\d+)", r"w\1b", ln).replace(" + c", " + c + 4"))
+        pairs.append(ln.replace("@S", "a").replace("@O", ""))
+        pairs.append(ln.replace("@S", "b").replace("@O", " + 4"))
     decl = ("ltdv_d " + ", ".join(f"w{j}a, w{j}b" for j in sorted(used)) + ";") if used else ""
     return decl, pairs, called
 
