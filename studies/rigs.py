@@ -65,9 +65,9 @@ def consist_path(name="shuohuang_1p1.toml"):
 def proxy_wagons(locomotives=2):
     """The wagons of a small train of a study's vehicles, whose kernels are compiled ahead
     on a machine's first build (ltdmodel.codegen.ahead): two behind each locomotive, at
-    least six (its kernels those of the 212- and the 848-vehicle trains, both gears;
+    least four (its kernels those of the 212- and the 848-vehicle trains, both gears;
     one behind each of 8 locomotives left the wagon-wagon gear out)."""
-    return max(6, 2 * locomotives)
+    return max(4, 2 * locomotives)
 
 
 def build_train(gear="wedge", wagons=None, speed_kmh=79.6, params=None, consist=None,
