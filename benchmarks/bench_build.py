@@ -255,7 +255,8 @@ def target_lines(results):
         for cache in ("warm", "cold"):
             r, target = runs[f"templates {cache}"], TARGETS[size, cache]
             train = r["phases"]["train"]
-            out.append(f"* {case} {cache}: {r['total']:.2f} s against {target} s: "
+            label = "cold" if cache == "cold" else "warm without the model cache"
+            out.append(f"* {case} {label}: {r['total']:.2f} s against {target} s: "
                        f"{'met' if r['total'] <= target else 'NOT met'} (train "
                        f"{train:.2f} s, the rest {r['total'] - train:.2f} s)")
         r, target = runs["model cache warm"], TARGETS[size, "warm"]

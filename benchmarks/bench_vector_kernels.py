@@ -8,8 +8,8 @@
 * ``daeF`` and ``jacF`` per call on one thread (CPU us, medians of interleaved rounds) of
   the library built each way (the loop form with the Jacobian kernels at the level
   before: the library before this change);
-* one integration with each library (the study's 100 s brake): its CPU time, and whether
-  the states are the same bit for bit.
+* three integrations with each library, interleaved (the study's 100 s brake): their CPU
+  times (the median in the docs), and whether the states are the same bit for bit.
 
     PYTHONPATH=. python benchmarks/bench_vector_kernels.py [--out ...] [--write-docs]
 
@@ -119,16 +119,23 @@ def one_case(case, rounds=5):
     r["daeF_us"] = {v: float(np.median([c[0] for c in cs])) for v, cs in calls.items()}
     r["jacF_us"] = {v: float(np.median([c[1] for c in cs])) for v, cs in calls.items()}
     t = np.linspace(0.0, 100.0, 10001)
-    states, r["runs"] = {}, {}
-    for v, (avail, levels) in variants.items():
-        vector_kernels.available = avail
-        library.FUSED_LEVELS = tuple(levels.items())
-        at = load()
-        res = ltd.simulate(model, t, progress=False,
-                           codegen={"directory": str(Path(tmp) / v)}, **TOLERANCES)
-        states[v] = res.x
-        r["runs"][v] = {"steps": res.stats["nsteps"], "cpu_s": res.cpu_time,
-                        "wall_s": res.wall_time, "load": at}
+    states, r["runs"] = {}, {v: {"cpu_s": [], "wall_s": [], "load": []} for v in variants}
+    for k in range(3):  # interleaved, the order turned each round: the machine's drift
+        for v in (list(variants) if k % 2 == 0 else list(variants)[::-1]):
+            avail, levels = variants[v]
+            vector_kernels.available = avail
+            library.FUSED_LEVELS = tuple(levels.items())
+            at = load()
+            res = ltd.simulate(model, t, progress=False,
+                               codegen={"directory": str(Path(tmp) / v)}, **TOLERANCES)
+            states.setdefault(v, res.x)
+            run = r["runs"][v]
+            run["steps"] = res.stats["nsteps"]
+            run["cpu_s"].append(res.cpu_time)
+            run["wall_s"].append(res.wall_time)
+            run["load"].append(at)
+    for run in r["runs"].values():
+        run["cpu_median_s"] = float(np.median(run["cpu_s"]))
     vector_kernels.available = real
     r["identical_states"] = bool(np.array_equal(states["before"], states["now"]))
     r["load_end"] = load()
@@ -139,7 +146,7 @@ def render(results):
     """The markdown block of docs/architecture.md from the results."""
     lines = ["| case | residual kernels, gcc CPU (s): loop form | on vectors | Jacobian "
              f"kernels: `{JAC_BEFORE}` | `-O1` | daeF (us): before | now | jacF (us): "
-             "before | now | integration CPU (s): before | now | states | load |",
+             "before | now | integration CPU (s, median of 3): before | now | states | load |",
              "|---" * 13 + "|"]
     for case, r in results.items():
         res, jac = r["res_cpu_s"], r["jac_cpu_s"]
@@ -148,7 +155,8 @@ def render(results):
             f"| {sum(jac[JAC_BEFORE].values()):.2f} | {sum(jac['-O1'].values()):.2f} | "
             f"{r['daeF_us']['before']:.1f} | {r['daeF_us']['now']:.1f} | "
             f"{r['jacF_us']['before']:.1f} | {r['jacF_us']['now']:.1f} | "
-            f"{r['runs']['before']['cpu_s']:.2f} | {r['runs']['now']['cpu_s']:.2f} | "
+            f"{r['runs']['before']['cpu_median_s']:.2f} | "
+            f"{r['runs']['now']['cpu_median_s']:.2f} | "
             f"{'identical' if r['identical_states'] else 'DIFFERENT'} | "
             f"{r['load_start'].split()[0]} |")
     lines.append("")
@@ -196,8 +204,10 @@ def main(argv=None):
             lines.append(f"  {q}: before {r[q]['before']:.1f}, now {r[q]['now']:.1f} "
                          f"(x{r[q]['now'] / r[q]['before']:.3f})")
         for v, run in r["runs"].items():
-            lines.append(f"  integration, {v}: {run['steps']} steps, CPU {run['cpu_s']:.2f} s, "
-                         f"wall {run['wall_s']:.2f} s (load {run['load']})")
+            lines.append(f"  integration, {v}: {run['steps']} steps, CPU " + ", ".join(
+                f"{c:.2f}" for c in run["cpu_s"]) + f" s (median {run['cpu_median_s']:.2f}), "
+                f"wall " + ", ".join(f"{w:.2f}" for w in run["wall_s"]) + " s (loads "
+                + "; ".join(run["load"]) + ")")
         lines.append(f"  states bit for bit the same: {r['identical_states']}")
         print("\n".join(lines[-9:]), flush=True)
     write_results(args.out, lines, results)
