@@ -30,12 +30,10 @@ _ITEMS = {}
 
 
 def _after_fork():
-    """In a forked child: no thread compiles ahead there."""
-    global _LOCK
-    _LOCK = threading.Lock()
-    for item in _ITEMS.values():
-        item[1].set()
-    _ITEMS.clear()
+    """In a forked child: no thread compiles ahead there (its builds compile their own
+    kernels; the parent's lock and items, which its threads may have held, are left)."""
+    global _LOCK, _ITEMS
+    _LOCK, _ITEMS = threading.Lock(), {}
 
 
 os.register_at_fork(after_in_child=_after_fork)
