@@ -4,8 +4,8 @@ itself is built.
 
 A template's kernel is the same C in every train (:mod:`ltdmodel.codegen.fused`: no group
 size in it), and a small train of the same vehicles has the same templates (the study's
-train with a few wagons: compiled in about a tenth of a second, its prototypes then
-reused by the train's own construction).  Its kernels are compiled one at a time on a
+train with a few wagons: compiled in a small part of the train's time, its prototypes
+then reused by the train's own construction).  Its kernels are compiled one at a time on a
 thread of their own (waiting for gcc, not holding the interpreter), so gcc works on the
 second CPU while the train's construction and compile passes run on the first; the
 train's build then finds them in the store, waits for the one being compiled, and
@@ -54,7 +54,7 @@ def start(model, compiler="gcc", directory=None):
     kernel flags this machine's probe chooses first (:func:`ltdmodel.codegen.kernels.
     likely_vector_flags`) while the probe may still run: if it chooses others, the
     thread compiles nothing (the kernels would be another build's)."""
-    from ltdmodel.codegen import fused, kernels, library, vector_kernels
+    from ltdmodel.codegen import kernels, library
 
     if not library.compiler_available(compiler):
         return 0
@@ -64,8 +64,7 @@ def start(model, compiler="gcc", directory=None):
     if not kernels.probe_running(compiler):
         kernels.vector_flags(compiler)
     vec = kernels.likely_vector_flags(compiler)
-    fp = fused.program(model, library._program(model), "ltdahead",
-                       maths=vector_kernels.available(vec[0]))
+    fp = library.fused_program(model, compiler, key="ahead", vector_flags=vec[0])
     flags = (*library.GROUPED_FLAGS, *vec[0])
     store = (Path(directory) if directory else library.cache_dir()) / library.KERNEL_STORE
     jobs = []

@@ -413,17 +413,20 @@ def _kernel_functions(model, key, compiler, flags, tmp, derivatives=None, fused=
     return fs, objects, libs
 
 
-def fused_program(model, compiler="gcc", key=None, program=None):
+def fused_program(model, compiler="gcc", key=None, program=None, vector_flags=None):
     """The fused program (:class:`ltdmodel.codegen.fused.Program`) of ``model`` as its
     library is built: named by its :func:`grouped_key` (``key``), on its Jacobian program
-    (``program``), its residual kernels on vectors where this machine's kernel flags allow
+    (``program``), its residual kernels on vectors where this machine's kernel flags
+    (``vector_flags``: :func:`ltdmodel.codegen.kernels.vector_flags`'s) allow
     (:func:`ltdmodel.codegen.vector_kernels.available`)."""
     from ltdmodel.codegen import fused, kernels, vector_kernels
 
     key = key or grouped_key(model, compiler)
     program = program if program is not None else _program(model)
-    flags, _ = kernels.vector_flags(compiler)
-    return fused.program(model, program, f"ltd{key}", maths=vector_kernels.available(flags))
+    if vector_flags is None:
+        vector_flags, _ = kernels.vector_flags(compiler)
+    return fused.program(model, program, f"ltd{key}",
+                         maths=vector_kernels.available(vector_flags))
 
 
 def level_flags(flags, kind):
