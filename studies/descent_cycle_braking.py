@@ -25,6 +25,8 @@ The output grid is 0.1 s (the run is minutes long): coupler-force spikes shorter
 that may be under-sampled (full-braking's 10 ms grid, docs/validation.md).
 """
 
+import argparse
+
 import ltdmodel.studies
 import numpy as np
 from ltdmodel.components.data.catalogue import brake_data
@@ -37,6 +39,7 @@ from ltdmodel.studies.rigs import (
     add_brake_model,
     add_gear_and_wagons,
     build_train,
+    proxy_wagons,
     run_braking,
     series,
     timing_report,
@@ -93,7 +96,9 @@ def run(args):
               args.descent_m, args.reduction_kpa, args.apply_s, args.release_s, args.cycles,
               getattr(args, "brake", "calibrated"))
     # the train's record and compiled model, from the model cache on a warm run
-    train, model, build_s = built(inputs, lambda: build(args)[0], (ltdmodel.studies,))
+    small = argparse.Namespace(**{**vars(args), "wagons": proxy_wagons()})
+    train, model, build_s = built(inputs, lambda: build(args)[0], (ltdmodel.studies,),
+                                  proxy=lambda: build(small)[0])
     cmds = schedule(args.cycles, args.apply_s, args.release_s, args.reduction_kpa * 1e3)
     t_end = T_FIRST + args.cycles * (args.apply_s + args.release_s)
     model, res, compile_time = run_braking(train, t_end=t_end, dt=DT, model=model)

@@ -30,6 +30,7 @@ from ltdmodel.studies.rigs import (
     add_gear_and_wagons,
     analyse,
     build_train,
+    proxy_wagons,
     run_braking,
     timing_report,
 )
@@ -61,7 +62,8 @@ def _one(args, kind):
     options = (args.gear, args.wagons, args.speed_kmh, kind, getattr(args, "brake", "calibrated"))
     # the train's record and compiled model, from the model cache on a warm run
     train, model, _ = built(("emergency-braking", *options), lambda: build(*options),
-                            (ltdmodel.studies,))
+                            (ltdmodel.studies,),
+                            proxy=lambda: build(args.gear, proxy_wagons(), *options[2:]))
     build_s = time.perf_counter() - tb
     model, res, compile_time = run_braking(train, t_end=T_END, model=model)
     a = analyse(train, res, t_cmd=0.0)
