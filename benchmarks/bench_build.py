@@ -66,7 +66,6 @@ def _one_build(case, templates, warm):
     from ltdmodel.components.train.spec import TOLERANCES
     from ltdmodel.studies.rigs import build_train, proxy_wagons
 
-    from ltdmodel import compile as compile_model
     from ltdmodel.codegen import ahead, library
     from ltdmodel.codegen.kernels import prefetch_vector_flags
     from ltdmodel.compiler import PASSES, Compilation
@@ -88,9 +87,9 @@ def _one_build(case, templates, warm):
     # as the build of `ltd run` starts (record.built): the probe, and on an empty store of
     # compiled kernels a small train's kernels compiled ahead (ltdmodel.codegen.ahead)
     prefetch_vector_flags()
-    if not warm and ahead.store_is_empty():
-        clock("ahead", lambda: ahead.start(
-            compile_model(build_train(gear, proxy_wagons(locos), locomotives=locos))))
+    if not warm:
+        clock("ahead", lambda: ahead.from_small_train(
+            lambda: build_train(gear, proxy_wagons(locos), locomotives=locos)))
     if templates:
         train = clock("train", build)
     else:

@@ -148,27 +148,24 @@ def render(results):
              f"kernels: `{JAC_BEFORE}` | `-O1` | daeF (us): before | now | jacF (us): "
              "before | now | integration CPU (s, median of 3): before | now | states | load |",
              "|---" * 13 + "|"]
+    notes = [""]
     for case, r in results.items():
-        res, jac = r["res_cpu_s"], r["jac_cpu_s"]
+        res = {form: sum(files.values()) for form, files in r["res_cpu_s"].items()}
+        jac = {level: sum(files.values()) for level, files in r["jac_cpu_s"].items()}
+        dae, jf, runs = r["daeF_us"], r["jacF_us"], r["runs"]
         lines.append(
-            f"| {case} | {sum(res['loop'].values()):.2f} | {sum(res['vector'].values()):.2f} "
-            f"| {sum(jac[JAC_BEFORE].values()):.2f} | {sum(jac['-O1'].values()):.2f} | "
-            f"{r['daeF_us']['before']:.1f} | {r['daeF_us']['now']:.1f} | "
-            f"{r['jacF_us']['before']:.1f} | {r['jacF_us']['now']:.1f} | "
-            f"{r['runs']['before']['cpu_median_s']:.2f} | "
-            f"{r['runs']['now']['cpu_median_s']:.2f} | "
+            f"| {case} | {res['loop']:.2f} | {res['vector']:.2f} | {jac[JAC_BEFORE]:.2f} | "
+            f"{jac['-O1']:.2f} | {dae['before']:.1f} | {dae['now']:.1f} | "
+            f"{jf['before']:.1f} | {jf['now']:.1f} | {runs['before']['cpu_median_s']:.2f} | "
+            f"{runs['now']['cpu_median_s']:.2f} | "
             f"{'identical' if r['identical_states'] else 'DIFFERENT'} | "
             f"{r['load_start'].split()[0]} |")
-    lines.append("")
-    for case, r in results.items():
-        res, jac = r["res_cpu_s"], r["jac_cpu_s"]
-        lines.append(
-            f"* {case}: the residual kernels on vectors take "
-            f"{sum(res['vector'].values()) / sum(res['loop'].values()):.2f} of the loop "
-            f"form's gcc time, the Jacobian kernels at -O1 "
-            f"{sum(jac['-O1'].values()) / sum(jac[JAC_BEFORE].values()):.2f} of theirs; "
-            f"daeF x{r['daeF_us']['now'] / r['daeF_us']['before']:.2f}, jacF "
-            f"x{r['jacF_us']['now'] / r['jacF_us']['before']:.2f}.")
+        notes.append(
+            f"* {case}: the residual kernels on vectors take {res['vector'] / res['loop']:.2f} "
+            f"of the loop form's gcc time, the Jacobian kernels at -O1 "
+            f"{jac['-O1'] / jac[JAC_BEFORE]:.2f} of theirs; daeF "
+            f"x{dae['now'] / dae['before']:.2f}, jacF x{jf['now'] / jf['before']:.2f}.")
+    lines += notes
     return "\n".join(lines)
 
 

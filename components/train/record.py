@@ -78,19 +78,18 @@ def built(inputs, build, packages=(), proxy=None):
     vehicles, whose kernels are compiled ahead on a machine's first build (an empty store
     of compiled kernels: :mod:`ltdmodel.codegen.ahead`)."""
     tb = time.perf_counter()
-    use = model_cache_enabled() and codegen_enabled() and library.compiler_available()
+    compiled = codegen_enabled() and library.compiler_available()
+    use = model_cache_enabled() and compiled
     if use:
         k = model_cache.key(inputs, (ltdmodel.components, *packages))
         hit = model_cache.load(k, rebuild=lambda: ltd.compile(build()))
         if hit is not None:
             model, record = hit
             return record, model, time.perf_counter() - tb
-    compiled = codegen_enabled() and library.compiler_available()
-    if compiled:  # a cold cache: the compiler's probe beside the train's build
-        prefetch_vector_flags()
+    prefetch_vector_flags()  # a cold cache: the compiler's probe beside the train's build
     with collection_paused():  # nothing a build makes is garbage (modelling.collection)
-        if compiled and proxy is not None and ahead.store_is_empty():
-            ahead.start(ltd.compile(proxy()))  # its kernels, compiled as the train is built
+        if compiled:  # a first build: its kernels compiled ahead as the train is built
+            ahead.from_small_train(proxy)
         train = build()
         model = ltd.compile(train)
         record = TrainRecord.of(train)

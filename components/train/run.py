@@ -36,7 +36,6 @@ from ltdmodel.components.train.train import INDIVIDUAL, Train  # noqa: F401 - fo
 
 import ltdmodel as ltd
 from ltdmodel.codegen.kernels import prefetch_vector_flags
-from ltdmodel.config import codegen_enabled
 from ltdmodel.errors import ModelError
 from ltdmodel.solvers.forked import default_workers, in_forks, mark_idle
 from ltdmodel.solvers.timing import run_times
@@ -103,8 +102,7 @@ def run_consist(path, *, t_end=None, dt=0.05, route=None, catalogue=None, start=
     the summary's run times (ltdmodel.solvers.timing) count the summary as post-processing,
     and a caller that writes files or figures adds its own (``ltd simulate`` does)."""
     tb = _time.perf_counter()
-    if codegen_enabled():  # a cold cache: the compiler's probe beside the train's build
-        prefetch_vector_flags()
+    prefetch_vector_flags()  # a cold cache: the compiler's probe beside the train's build
     record = None if replay is None else read_record(replay)
     t_end = replay_end(record, t_end)
     train = consist_train(path, route=route, catalogue=catalogue, start=start, brake=brake,

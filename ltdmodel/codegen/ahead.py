@@ -17,10 +17,8 @@ object.  The C is written on the calling thread (CasADi is called from one threa
 
 import os
 import shutil
-import subprocess
 import tempfile
 import threading
-import time
 from pathlib import Path
 
 _LOCK = threading.Lock()
@@ -61,8 +59,6 @@ def start(model, compiler="gcc", directory=None):
     # the probe known, or running on its own thread (whose C is written): the thread below
     # then only waits for it, never calls CasADi
     kernels.prefetch_vector_flags(compiler)
-    if not kernels.probe_running(compiler):
-        kernels.vector_flags(compiler)
     vec = kernels.likely_vector_flags(compiler)
     fp = library.fused_program(model, compiler, key="ahead", vector_flags=vec[0])
     flags = (*library.GROUPED_FLAGS, *vec[0])
@@ -85,6 +81,17 @@ def start(model, compiler="gcc", directory=None):
     return len(jobs)
 
 
+def from_small_train(proxy, directory=None):
+    """On an empty store of compiled kernels (a machine's first build), the kernels of
+    the small train ``proxy()`` compiled ahead (:func:`start`); returns how many were
+    queued.  A build calls it before it builds its own train."""
+    if proxy is None or not store_is_empty(directory):
+        return 0
+    from ltdmodel.compiler import compile as compile_model
+
+    return start(compile_model(proxy()), directory=directory)
+
+
 def claim(stored):
     """For a build about to compile the kernel ``stored``: the event to wait for if it is
     being compiled ahead now; else None (one still queued is then the build's: the thread
@@ -101,7 +108,8 @@ def claim(stored):
 
 def _work(compiler, vec, store, jobs):
     """The thread: ``jobs`` compiled in turn into the store, unless the probe chose other
-    flags than ``vec``."""
+    flags than ``vec``; a kernel gcc fails on is left out of the store (the build compiles
+    it and reports the error)."""
     from ltdmodel.codegen import kernels, library
 
     same = kernels.vector_flags(compiler) == vec  # waits for the probe if it runs
@@ -119,29 +127,17 @@ def _work(compiler, vec, store, jobs):
                     continue
                 item[0] = "running" if same else "done"
             if same:
-                _compile(compiler, Path(tmp) / fname, text, own, stored, library.stats)
+                src = Path(tmp) / fname
+                try:
+                    src.write_text(text)
+                    library.store_compiled(compiler, own, [str(src)], None,
+                                           {str(src.with_suffix(".o")): stored}, store,
+                                           tag=" (ahead)")
+                except (OSError, library.CompileFailed):
+                    pass
             with _LOCK:
                 item[0] = "done"
             item[1].set()
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _compile(compiler, src, text, flags, stored, stats):
-    """One kernel compiled into ``stored`` (left out of the store if gcc fails: the
-    build compiles it and reports the error); its run recorded in ``stats["gcc"]``."""
-    try:
-        src.write_text(text)
-        obj = src.with_suffix(".o")
-        t0 = time.perf_counter()
-        proc = subprocess.Popen([compiler, *flags, "-fPIC", "-c", str(src), "-o", str(obj)],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        _, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        stats["gcc"].append((f"{src.name} (ahead)", len(text), time.perf_counter() - t0,
-                             usage.ru_utime + usage.ru_stime))
-        if proc.returncode == 0:
-            os.replace(obj, stored)  # atomic: a concurrent build reads all or nothing
-    except OSError:
-        pass

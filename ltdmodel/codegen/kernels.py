@@ -39,7 +39,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ltdmodel.config import KERNEL_FLAGS, cache_dir
+from ltdmodel.config import KERNEL_FLAGS, cache_dir, codegen_enabled
 
 
 class Unsupported(ValueError):
@@ -337,25 +337,16 @@ def _probed(compiler, record, sources):
     return chosen
 
 
-def probe_running(compiler="gcc"):
-    """Whether :func:`prefetch_vector_flags`' probe of ``compiler`` is running."""
-    thread = _PREFETCH.get(compiler)
-    return thread is not None and thread.is_alive()
-
-
 def likely_vector_flags(compiler="gcc"):
-    """:func:`vector_flags` if known (probed, or its record on disk), else what the probe
-    chooses on a machine that has all it tries first (its first candidate), without
-    waiting for it: for work done ahead (:mod:`ltdmodel.codegen.ahead`), checked against
-    the probe's choice before it is used."""
-    if compiler in _PROBED:
-        return _PROBED[compiler]
-    try:
-        flags, libs = json.loads(_probe_record(compiler).read_text())
-        return tuple(flags), tuple(libs)
-    except (OSError, ValueError, TypeError):
-        flags, libs, _ = _probe_sources()[0]
-        return tuple(flags), tuple(libs)
+    """:func:`vector_flags` unless :func:`prefetch_vector_flags`' probe is running, then
+    what it chooses on a machine that has all it tries first (its first candidate),
+    without waiting for it: for work done ahead (:mod:`ltdmodel.codegen.ahead`), checked
+    against the probe's choice before it is used."""
+    thread = _PREFETCH.get(compiler)
+    if thread is None or not thread.is_alive():
+        return vector_flags(compiler)
+    flags, libs, _ = _probe_sources()[0]
+    return tuple(flags), tuple(libs)
 
 
 #: the probes running in the background (prefetch_vector_flags): compiler -> its thread
@@ -367,8 +358,10 @@ def prefetch_vector_flags(compiler="gcc"):
     the cache folder (a cold cache): its gcc runs then overlap the train's construction
     and the compile passes, on the second CPU, instead of adding to the build.  Its C is
     written here, the thread only runs the compiler (CasADi is called from one thread).
-    Nothing to do when the probe is known or there is no compiler."""
-    if compiler in _PROBED or compiler in _PREFETCH or shutil.which(compiler) is None:
+    Nothing to do when the probe is known, there is no compiler or the compiled path is
+    off (``LTDMODEL_CODEGEN=0``)."""
+    if compiler in _PROBED or compiler in _PREFETCH or not codegen_enabled() \
+            or shutil.which(compiler) is None:
         return
     record = _probe_record(compiler)
     if record.exists():

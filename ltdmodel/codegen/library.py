@@ -183,11 +183,12 @@ def _failure(compiler, proc):
                                                              "no output")
 
 
-def _compile_parallel(compiler, flags, sources, flags_of=None):
+def _compile_parallel(compiler, flags, sources, flags_of=None, tag=""):
     """Object files of the C ``sources``, compiled as many at a time as there are CPUs,
     the largest first (so that the last run to end is a small one); ``flags_of``: a
     source's own flags instead of ``flags``.  Raises :class:`CompileFailed` with the
-    compiler's message.  Each run's wall and CPU time go to ``stats["gcc"]``."""
+    compiler's message.  Each run's wall and CPU time go to ``stats["gcc"]``, its file
+    name followed by ``tag``."""
     objects = [src[:-2] + ".o" for src in sources]
     pending = sorted(zip(sources, objects), key=lambda so: -os.path.getsize(so[0]))
     running = []  # (process, source, its output's file, start)
@@ -204,7 +205,7 @@ def _compile_parallel(compiler, flags, sources, flags_of=None):
                                         stdout=log, stderr=subprocess.STDOUT,
                                         cwd=os.path.dirname(os.path.abspath(src)))
                 running.append((proc, src, log, time.perf_counter()))
-            _reap(compiler, running)
+            _reap(compiler, running, tag)
     finally:
         for proc, _, log, _ in running:
             proc.kill()
@@ -213,7 +214,7 @@ def _compile_parallel(compiler, flags, sources, flags_of=None):
     return objects
 
 
-def _reap(compiler, running):
+def _reap(compiler, running, tag=""):
     """Wait until a compiler run of ``running`` ends (polled: waiting for any child would
     reap other parts' children), record it in ``stats["gcc"]`` and remove it; raises
     :class:`CompileFailed` if it failed."""
@@ -227,7 +228,7 @@ def _reap(compiler, running):
             time.sleep(0.002)
     proc, src, log, t0 = running.pop(k)
     proc.returncode = os.waitstatus_to_exitcode(status)
-    stats["gcc"].append((os.path.basename(src), os.path.getsize(src),
+    stats["gcc"].append((os.path.basename(src) + tag, os.path.getsize(src),
                          time.perf_counter() - t0, usage.ru_utime + usage.ru_stime))
     log.seek(0)
     out = log.read()
@@ -477,7 +478,7 @@ def _fused_objects(compiler, flags, fp, tmp):
         Path(src).write_text(text)
         sources.append(src)
         flags_of[src] = own
-    objects += _compiled(compiler, flags, sources, flags_of, keep, store)
+    objects += store_compiled(compiler, flags, sources, flags_of, keep, store)
     sources = []
     for done, stored, src, text, own in later:
         done.wait()
@@ -489,14 +490,15 @@ def _fused_objects(compiler, flags, fp, tmp):
             Path(src).write_text(text)
             sources.append(src)
             flags_of[src] = own
-    return objects + _compiled(compiler, flags, sources, flags_of, keep, store)
+    return objects + store_compiled(compiler, flags, sources, flags_of, keep, store)
 
 
-def _compiled(compiler, flags, sources, flags_of, keep, store):
-    """The objects of ``sources`` compiled in parallel, those in ``keep`` moved into the
-    store."""
+def store_compiled(compiler, flags, sources, flags_of, keep, store, tag=""):
+    """The objects of ``sources`` compiled in parallel (:func:`_compile_parallel`), those
+    in ``keep`` (object -> stored kernel) moved into the store of compiled kernels
+    ``store``."""
     objects = []
-    for obj in _compile_parallel(compiler, flags, sources, flags_of) if sources else ():
+    for obj in _compile_parallel(compiler, flags, sources, flags_of, tag) if sources else ():
         if obj in keep:
             try:
                 store.mkdir(exist_ok=True)

@@ -114,7 +114,7 @@ def body(f, n, maths, direct=False):
     if f.n_in() != 1 or f.n_out() != 1 or not f.sparsity_in(0).is_dense() \
             or not f.sparsity_out(0).is_dense():
         raise Unsupported(f"{f.name()}: one dense input and one dense output expected")
-    lines, used, called = [], set(), set()
+    lines, called = [], set()
     version = {}  # work register -> how often written: (register, version) is a value
     consts, trig = set(), {}  # the values that are constants; value -> sin/cos taken of it
     for k in range(f.n_instructions()):
@@ -124,8 +124,7 @@ def body(f, n, maths, direct=False):
         if fn is not None:
             if fn not in maths:
                 raise Unsupported(f"{f.name()}: no vector {fn} in this machine's libmvec")
-            args = [(r, version.get(r, 0)) for r in (i[:2] if fn in _MATHS2.values()
-                                                       else i[:1])]
+            args = [(r, version.get(r, 0)) for r in (i[:2] if op in _MATHS2 else i[:1])]
             # what gcc rewrites in the loop form, which would then differ: a call with a
             # constant operand (pow(x, 2.0) becomes x*x) and sin and cos of one value
             # (one scalar sincos, which leaves the whole loop scalar)
@@ -159,8 +158,6 @@ def body(f, n, maths, direct=False):
                          + ";")
         else:
             raise Unsupported(f"{f.name()}: SX operation {op} has no vector form here")
-        if op != ca.OP_OUTPUT:
-            used.add(o[0])
     # two vectors of four lanes a statement, lanes c to c + 3 and c + 4 to c + 7: two
     # independent chains of operations, as the vectoriser's code has (one chain was
     # a quarter slower, its long latencies not overlapped)
@@ -168,7 +165,8 @@ def body(f, n, maths, direct=False):
     for ln in lines:
         pairs.append(ln.replace("@S", "a").replace("@O", ""))
         pairs.append(ln.replace("@S", "b").replace("@O", " + 4"))
-    decl = ("ltdv_d " + ", ".join(f"w{j}a, w{j}b" for j in sorted(used)) + ";") if used else ""
+    decl = ("ltdv_d " + ", ".join(f"w{j}a, w{j}b" for j in sorted(version)) + ";"
+            if version else "")
     return decl, pairs, called
 
 

@@ -130,8 +130,9 @@ def test_kernels_written_for_other_flags_than_the_probes_are_not_compiled(tmp_pa
     monkeypatch.setattr(kernels, "likely_vector_flags",
                         lambda compiler="gcc": (("-DLTD_VM_exp",), ("-lm",)))
     store = tmp_path / "libs"
-    monkeypatch.setattr(ahead, "_compile", lambda *a: pytest.fail("compiled ahead"))
+    compiled = []  # what the thread compiled (an exception there would not fail the test)
+    monkeypatch.setattr(library, "store_compiled", lambda *a, **kw: compiled.append(a))
     assert ahead.start(ltd.compile(consist(3)), directory=store) > 0
     for thread in [t for t in threading.enumerate() if t.name == "ltdmodel-ahead"]:
         thread.join()
-    assert ahead.store_is_empty(store)
+    assert compiled == [] and ahead.store_is_empty(store)
